@@ -1,0 +1,25 @@
+//! # advobs — adversarial observability and performance trade-offs in optimal control
+//!
+//! An implementation of Fotiadis & Topcu, *Adversarial Observability and Performance Trade-offs in
+//! Optimal Control*. For `dx/dt = Ax + Bu` under state feedback `u = Kx` (the paper's sign
+//! convention: `K* = -R^-1 B' P*`), an adversary sees `y = Cx`. The operator picks `K` so that the
+//! LQ cost stays within `lambda` of the optimum, `tr((P - P*) V) <= lambda`, while the adversary's
+//! observability Gramian `W` is made as small as possible: Problem 1 minimises `tr(W V)`,
+//! Problem 2 maximises `tr(W_eps^-1 V^-1)`.
+//!
+//! Layers (each depends only on the ones above it):
+//! - [`linalg`]: dense matrix equations (Lyapunov, CARE, PSD square roots, eigenvalues);
+//! - [`model`]: the plant, the adversary and the weights, validated once (problem files);
+//! - [`lqr`], [`metrics`]: the nominal design and the paper's Gramian metrics.
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod linalg;
+pub mod lqr;
+pub mod metrics;
+pub mod model;
+
+/// Dense real matrix used throughout the crate (column-major, `nalgebra`).
+pub type Mat = nalgebra::DMatrix<f64>;
+/// Dense real column vector.
+pub type Vector = nalgebra::DVector<f64>;

@@ -1,0 +1,80 @@
+//! Small dense helpers: norms, symmetrisation, inverses, conversions.
+
+use crate::Mat;
+
+/// Size above which inverses are computed by `faer` (blocked, parallel) instead of `nalgebra`.
+const FAER_THRESHOLD: usize = 48;
+
+/// `true` when every entry is finite.
+pub fn is_finite(m: &Mat) -> bool {
+    m.iter().all(|v| v.is_finite())
+}
+
+/// `(M + M') / 2`.
+pub fn symmetrize(m: &Mat) -> Mat {
+    (m + m.transpose()) * 0.5
+}
+
+/// Spectral norm (largest singular value); 0 for empty matrices.
+pub fn spectral_norm(m: &Mat) -> f64 {
+    if m.is_empty() {
+        return 0.0;
+    }
+    let svd = m.clone().svd(false, false);
+    svd.singular_values.iter().cloned().fold(0.0, f64::max)
+}
+
+/// `||a - b||_F / max(||b||_F, tiny)`.
+pub fn rel_diff(a: &Mat, b: &Mat) -> f64 {
+    (a - b).norm() / b.norm().max(f64::MIN_POSITIVE)
+}
+
+/// Rows of `m` as nested vectors (the JSON convention: matrices are lists of rows).
+pub fn to_rows(m: &Mat) -> Vec<Vec<f64>> {
+    (0..m.nrows())
+        .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+        .collect()
+}
+
+/// Build a matrix from rows; `None` if ragged.
+pub fn from_rows(rows: &[Vec<f64>]) -> Option<Mat> {
+    let n = rows.len();
+    let m = rows.first().map_or(0, |r| r.len());
+    if rows.iter().any(|r| r.len() != m) {
+        return None;
+    }
+    Some(Mat::from_fn(n, m, |i, j| rows[i][j]))
+}
+
+/// Inverse by LU with partial pivoting; `None` when singular or the result is not finite.
+///
+/// Large matrices go through `faer`'s blocked LU (several times faster than `nalgebra` at n = 1000).
+pub fn inverse(m: &Mat) -> Option<Mat> {
+    let n = m.nrows();
+    if n != m.ncols() {
+        return None;
+    }
+    let inv = if n > FAER_THRESHOLD {
+        use faer::linalg::solvers::DenseSolveCore;
+        let fm = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
+        let lu = fm.partial_piv_lu();
+        let fi = lu.inverse();
+        Mat::from_fn(n, n, |i, j| fi[(i, j)])
+    } else {
+        m.clone().try_inverse()?
+    };
+    if is_finite(&inv) { Some(inv) } else { None }
+}
+
+/// Matrix product through `faer` for large operands, `nalgebra` otherwise.
+pub fn matmul(a: &Mat, b: &Mat) -> Mat {
+    let (n, k, m) = (a.nrows(), a.ncols(), b.ncols());
+    if n.min(k).min(m) > FAER_THRESHOLD * 2 {
+        let fa = faer::MatRef::from_column_major_slice(a.as_slice(), n, k);
+        let fb = faer::MatRef::from_column_major_slice(b.as_slice(), k, m);
+        let c = fa * fb;
+        Mat::from_fn(n, m, |i, j| c[(i, j)])
+    } else {
+        a * b
+    }
+}

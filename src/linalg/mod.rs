@@ -1,0 +1,100 @@
+//! Dense linear algebra for the paper's matrix equations.
+//!
+//! `nalgebra` is the core matrix type ([`crate::Mat`]); it has a real Schur decomposition, the
+//! matrix exponential and symmetric eigendecomposition, which `faer` 0.24 keeps private or lacks.
+//! `faer` is used only as a kernel for large dense LU inverses (see [`dense::inverse`]).
+//! What no crate provides is written here: the Bartels–Stewart Lyapunov solver
+//! ([`lyapunov`]), the CARE solver ([`riccati`]) and PSD helpers ([`psd`]).
+
+pub mod dense;
+pub mod eig;
+pub mod lyapunov;
+pub mod psd;
+pub mod riccati;
+
+pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows};
+pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
+pub use lyapunov::{Lyapunov, lyap, lyap_adjoint};
+pub use psd::{min_sym_eigenvalue, sym_sqrt};
+pub use riccati::{Care, care};
+
+/// Errors of the linear-algebra layer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinalgError {
+    /// Matrix dimensions do not fit together.
+    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
+    Dimension {
+        /// Which operand.
+        what: &'static str,
+        /// Expected shape.
+        expected: String,
+        /// Actual shape.
+        got: String,
+    },
+    /// An input holds NaN or infinity.
+    #[error("{what} contains NaN or infinite entries")]
+    NonFinite {
+        /// Which operand.
+        what: &'static str,
+    },
+    /// The Lyapunov/Sylvester operator is singular (eigenvalues with `l_i + l_j = 0`).
+    #[error("Lyapunov equation is singular: A has eigenvalues l_i, l_j with l_i + l_j ~ 0")]
+    LyapunovSingular,
+    /// A matrix that must be invertible is (numerically) singular.
+    #[error("{what} is singular to working precision")]
+    Singular {
+        /// Which operand.
+        what: &'static str,
+    },
+    /// The CARE has no stabilizing solution (or none could be computed reliably).
+    #[error("no stabilizing Riccati solution: {reason}")]
+    NoStabilizingSolution {
+        /// Which condition failed.
+        reason: String,
+    },
+    /// An iteration did not converge.
+    #[error("{what} did not converge after {iterations} iterations")]
+    NotConverged {
+        /// Which iteration.
+        what: &'static str,
+        /// Iterations used.
+        iterations: usize,
+    },
+    /// A matrix required to be Hurwitz is not.
+    #[error("closed loop is not Hurwitz: max real part of eigenvalues = {max_real:.3e}")]
+    NotHurwitz {
+        /// Largest real part of the eigenvalues.
+        max_real: f64,
+    },
+    /// A symmetric matrix required to be positive (semi)definite is not.
+    #[error("{what} is not positive {kind}definite (smallest eigenvalue {min_eig:.3e})")]
+    NotPositive {
+        /// Which operand.
+        what: &'static str,
+        /// "" or "semi".
+        kind: &'static str,
+        /// Smallest eigenvalue.
+        min_eig: f64,
+    },
+}
+
+/// Check that `m` is square with `n` rows, naming it in the error.
+pub fn check_square(m: &crate::Mat, n: usize, what: &'static str) -> Result<(), LinalgError> {
+    if m.nrows() != n || m.ncols() != n {
+        return Err(LinalgError::Dimension {
+            what,
+            expected: format!("{n}x{n}"),
+            got: format!("{}x{}", m.nrows(), m.ncols()),
+        });
+    }
+    Ok(())
+}
+
+/// Check that every entry of `m` is finite, naming it in the error.
+pub fn check_finite(m: &crate::Mat, what: &'static str) -> Result<(), LinalgError> {
+    if is_finite(m) {
+        Ok(())
+    } else {
+        Err(LinalgError::NonFinite { what })
+    }
+}
