@@ -207,8 +207,16 @@ pub(crate) fn gemm_acc<T: Real>(
     ldc: usize,
 ) {
     if m * n * k > SMALL_FLOPS {
-        let av = if nota { mat_ref(a, m, k, lda) } else { mat_ref(a, k, m, lda).transpose() };
-        let bv = if notb { mat_ref(b, k, n, ldb) } else { mat_ref(b, n, k, ldb).transpose() };
+        let av = if nota {
+            mat_ref(a, m, k, lda)
+        } else {
+            mat_ref(a, k, m, lda).transpose()
+        };
+        let bv = if notb {
+            mat_ref(b, k, n, ldb)
+        } else {
+            mat_ref(b, n, k, ldb).transpose()
+        };
         let cv = mat_mut(c, m, n, ldc);
         faer::linalg::matmul::matmul(cv, Accum::Add, av, bv, alpha, Par::Seq);
         return;
@@ -373,7 +381,11 @@ fn gemv_acc<T: Real>(
     y: &mut [T],
 ) {
     if m * n > 64 * 64 {
-        let av = if notrans { mat_ref(a, m, n, lda) } else { mat_ref(a, m, n, lda).transpose() };
+        let av = if notrans {
+            mat_ref(a, m, n, lda)
+        } else {
+            mat_ref(a, m, n, lda).transpose()
+        };
         let xv = mat_ref(x, x.len(), 1, x.len().max(1));
         let yl = y.len();
         let yv = mat_mut(y, yl, 1, yl.max(1));
@@ -511,9 +523,15 @@ fn symv_acc<T: Real>(upper: bool, n: usize, alpha: T, a: &[T], lda: usize, x: &[
         let av = mat_ref(a, n, n, lda);
         let xv = mat_ref(x, n, 1, n);
         let (s1, s2) = if upper {
-            (BlockStructure::TriangularUpper, BlockStructure::StrictTriangularUpper)
+            (
+                BlockStructure::TriangularUpper,
+                BlockStructure::StrictTriangularUpper,
+            )
         } else {
-            (BlockStructure::TriangularLower, BlockStructure::StrictTriangularLower)
+            (
+                BlockStructure::TriangularLower,
+                BlockStructure::StrictTriangularLower,
+            )
         };
         let mut yv = mat_mut(y, n, 1, n);
         tri::matmul(
@@ -655,11 +673,29 @@ unsafe fn syrk<T: Real>(
     // SAFETY: A spans `la` elements and is only read.
     let a = unsafe { slice(a, la) };
     if n * n * k / 2 > SMALL_FLOPS {
-        let av = if notrans { mat_ref(a, n, k, lda) } else { mat_ref(a, k, n, lda).transpose() };
-        let st = if upper { BlockStructure::TriangularUpper } else { BlockStructure::TriangularLower };
+        let av = if notrans {
+            mat_ref(a, n, k, lda)
+        } else {
+            mat_ref(a, k, n, lda).transpose()
+        };
+        let st = if upper {
+            BlockStructure::TriangularUpper
+        } else {
+            BlockStructure::TriangularLower
+        };
         let rect = BlockStructure::Rectangular;
         let cv = mat_mut(c, n, n, ldc);
-        tri::matmul(cv, st, Accum::Add, av, rect, av.transpose(), rect, alpha, Par::Seq);
+        tri::matmul(
+            cv,
+            st,
+            Accum::Add,
+            av,
+            rect,
+            av.transpose(),
+            rect,
+            alpha,
+            Par::Seq,
+        );
         return;
     }
     for j in 0..n {
@@ -776,13 +812,40 @@ unsafe fn syr2k<T: Real>(
         let (av, bv) = if notrans {
             (mat_ref(a, n, k, lda), mat_ref(b, n, k, ldb))
         } else {
-            (mat_ref(a, k, n, lda).transpose(), mat_ref(b, k, n, ldb).transpose())
+            (
+                mat_ref(a, k, n, lda).transpose(),
+                mat_ref(b, k, n, ldb).transpose(),
+            )
         };
-        let st = if upper { BlockStructure::TriangularUpper } else { BlockStructure::TriangularLower };
+        let st = if upper {
+            BlockStructure::TriangularUpper
+        } else {
+            BlockStructure::TriangularLower
+        };
         let rect = BlockStructure::Rectangular;
         let mut cv = mat_mut(c, n, n, ldc);
-        tri::matmul(cv.as_mut(), st, Accum::Add, av, rect, bv.transpose(), rect, alpha, Par::Seq);
-        tri::matmul(cv, st, Accum::Add, bv, rect, av.transpose(), rect, alpha, Par::Seq);
+        tri::matmul(
+            cv.as_mut(),
+            st,
+            Accum::Add,
+            av,
+            rect,
+            bv.transpose(),
+            rect,
+            alpha,
+            Par::Seq,
+        );
+        tri::matmul(
+            cv,
+            st,
+            Accum::Add,
+            bv,
+            rect,
+            av.transpose(),
+            rect,
+            alpha,
+            Par::Seq,
+        );
         return;
     }
     for j in 0..n {

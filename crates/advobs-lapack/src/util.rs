@@ -7,7 +7,7 @@
 //! handing the pointer to faer, and in the `vzeroupper` instruction.
 
 use core::ffi::{c_char, c_int};
-use faer::{ColMut, ColRef, MatMut, MatRef};
+use faer::{MatMut, MatRef};
 
 /// Real scalar types for which the routines are exported (`f32`, `f64`).
 pub trait Real:
@@ -223,28 +223,6 @@ pub(crate) fn mat_mut<T>(s: &mut [T], rows: usize, cols: usize, ld: usize) -> Ma
     unsafe { MatMut::from_raw_parts_mut(s.as_mut_ptr(), rows, cols, 1, ld as isize) }
 }
 
-/// A faer column view of a BLAS strided vector (`inc != 0`, possibly
-/// negative) of logical length `n`.
-#[inline]
-pub(crate) fn vec_ref<T>(s: &[T], n: usize, inc: isize) -> ColRef<'_, T> {
-    assert!(inc != 0 && s.len() >= vspan(n, inc));
-    let start = if n == 0 { 0 } else { voff(0, n, inc) };
-    // SAFETY: logical element i lies at offset voff(i, n, inc) < vspan(n,
-    // inc) <= s.len(); the view starts at element 0 and steps by `inc`.
-    // `start` is in bounds (or 0 for an empty vector).
-    unsafe { ColRef::from_raw_parts(s.as_ptr().add(start), n, inc) }
-}
-
-/// Mutable version of [`vec_ref`].
-#[inline]
-pub(crate) fn vec_mut<T>(s: &mut [T], n: usize, inc: isize) -> ColMut<'_, T> {
-    assert!(inc != 0 && s.len() >= vspan(n, inc));
-    let start = if n == 0 { 0 } else { voff(0, n, inc) };
-    // SAFETY: as in `vec_ref`; distinct elements map to distinct offsets
-    // because inc != 0, and the view holds the unique borrow of `s`.
-    unsafe { ColMut::from_raw_parts_mut(s.as_mut_ptr().add(start), n, inc) }
-}
-
 /// Issues `vzeroupper` when dropped, on x86_64 CPUs with AVX.
 ///
 /// faer's AVX/AVX-512 kernels may return with dirty upper halves of the
@@ -268,7 +246,11 @@ impl Drop for ZeroUpper {
                 // (which include all xmm/ymm registers on SysV) as clobbered
                 // tells the compiler no vector value survives it.
                 unsafe {
-                    core::arch::asm!("vzeroupper", clobber_abi("C"), options(nomem, nostack, preserves_flags));
+                    core::arch::asm!(
+                        "vzeroupper",
+                        clobber_abi("C"),
+                        options(nomem, nostack, preserves_flags)
+                    );
                 }
             }
         }
