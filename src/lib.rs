@@ -14,10 +14,15 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod adversary;
+pub mod cli;
+pub mod design;
 pub mod linalg;
 pub mod lqr;
 pub mod metrics;
 pub mod model;
+pub mod report;
+pub mod sdp;
 
 /// Dense real matrix used throughout the crate (column-major, `nalgebra`).
 pub type Mat = nalgebra::DMatrix<f64>;

@@ -1,1 +1,6 @@
-fn main() {}
+//! The `advobs` binary; everything lives in [`advobs::cli`].
+#![forbid(unsafe_code)]
+
+fn main() -> std::process::ExitCode {
+    advobs::cli::main()
+}

@@ -1,1 +1,213 @@
-//! placeholder
+//! The paper's quantities for a given gain `K` (eqs. 2–5 and Problem 2's `W_eps`):
+//! the LQ cost matrix `P`, `J_s(K) = tr(P V)`, the observability Gramian `W`, the regularised
+//! Gramian `W_eps`, and the metrics `tr(W V)`, `tr(W^-1 V^-1)`, `tr(W_eps^-1 V^-1)`.
+
+use crate::Mat;
+use crate::linalg::{self, LinalgError, Lyapunov};
+use crate::lqr::Lqr;
+use crate::model::Problem;
+use serde::Serialize;
+
+/// Errors of the analysis layer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnalysisError {
+    /// A matrix equation could not be solved.
+    #[error(transparent)]
+    Linalg(#[from] LinalgError),
+    /// The gain does not fit the plant.
+    #[error("gain K must be {expected}, got {got}")]
+    GainShape {
+        /// Expected shape `m x n`.
+        expected: String,
+        /// Actual shape.
+        got: String,
+    },
+    /// `A + BK` is not Hurwitz: the metrics are not defined.
+    #[error(
+        "A + BK is not Hurwitz (max real part of eigenvalues {max_real:.3e}): the LQ cost and the \
+         Gramian are not defined"
+    )]
+    NotHurwitz {
+        /// Largest real part of the closed-loop eigenvalues.
+        max_real: f64,
+    },
+}
+
+/// The closed-loop matrix `A + B K`.
+pub fn closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Mat {
+    a + b * k
+}
+
+/// Check that `K` is `m x n`, finite, and that `A + BK` is Hurwitz; returns `(A + BK, max Re)`.
+pub fn stabilizing_closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Result<(Mat, f64), AnalysisError> {
+    if k.nrows() != b.ncols() || k.ncols() != a.nrows() {
+        return Err(AnalysisError::GainShape {
+            expected: format!("{}x{}", b.ncols(), a.nrows()),
+            got: format!("{}x{}", k.nrows(), k.ncols()),
+        });
+    }
+    linalg::check_finite(k, "K")?;
+    let m = closed_loop(a, b, k);
+    let max_real = linalg::max_real_eigenvalue(&m);
+    if !(max_real < 0.0) {
+        return Err(AnalysisError::NotHurwitz { max_real });
+    }
+    Ok((m, max_real))
+}
+
+/// `P` of eq. (3): `(A+BK)'P + P(A+BK) + Q + K'RK = 0` (so `J_s(K) = tr(P V)`, eq. 2).
+pub fn cost_matrix(m: &Mat, k: &Mat, q: &Mat, r: &Mat) -> Result<Lyapunov, LinalgError> {
+    let rhs = linalg::symmetrize(&(q + k.transpose() * r * k));
+    linalg::lyap_adjoint(m, &rhs)
+}
+
+/// Observability Gramian of eq. (5): `(A+BK)'W + W(A+BK) + C'C = 0`.
+pub fn gramian(m: &Mat, c: &Mat) -> Result<Lyapunov, LinalgError> {
+    linalg::lyap_adjoint(m, &(c.transpose() * c))
+}
+
+/// Regularised Gramian of Problem 2: `(A+BK)'W_eps + W_eps(A+BK) + C'C + eps I = 0`.
+pub fn regularized_gramian(m: &Mat, c: &Mat, epsilon: f64) -> Result<Lyapunov, LinalgError> {
+    let n = m.nrows();
+    linalg::lyap_adjoint(m, &(c.transpose() * c + Mat::identity(n, n) * epsilon))
+}
+
+/// `tr(W^-1 V^-1)`, or `None` when `W` is numerically singular (the pair is unobservable).
+pub fn trace_inverse(w: &Mat, v: &Mat) -> Option<f64> {
+    let ev = linalg::sym_eigenvalues(w);
+    let max = ev.first().cloned().unwrap_or(0.0);
+    let min = ev.last().cloned().unwrap_or(0.0);
+    if !(max > 0.0) || min <= 1e-13 * max {
+        return None;
+    }
+    let wi = linalg::psd::spd_inverse(w)?;
+    let vi = linalg::psd::spd_inverse(v)?;
+    Some((wi * vi).trace())
+}
+
+/// Everything the paper measures for one gain, with the evidence. The serialised field names
+/// are a public interface (the JSON of `advobs lqr` / `advobs design`).
+#[derive(Debug, Clone, Serialize)]
+pub struct GainMetrics {
+    /// The gain (paper convention `u = K x`).
+    #[serde(rename = "K", serialize_with = "linalg::dense::serialize_rows")]
+    pub k: Mat,
+    /// `A + B K`.
+    #[serde(serialize_with = "linalg::dense::serialize_rows")]
+    pub closed_loop: Mat,
+    /// LQ cost matrix `P` (eq. 3).
+    #[serde(rename = "P", serialize_with = "linalg::dense::serialize_rows")]
+    pub p: Mat,
+    /// Observability Gramian `W` (eq. 5).
+    #[serde(rename = "W", serialize_with = "linalg::dense::serialize_rows")]
+    pub w: Mat,
+    /// `J_s(K) = tr(P V)`.
+    pub lq_cost: f64,
+    /// `J* = tr(P* V)`.
+    pub lq_cost_optimal: f64,
+    /// `tr((P - P*) V)`, the left side of the performance constraint.
+    pub lq_excess: f64,
+    /// `J_o1 = tr(W V)` (eq. 4).
+    #[serde(rename = "trace_WV")]
+    pub trace_wv: f64,
+    /// `tr(W)` (Table I).
+    #[serde(rename = "trace_W")]
+    pub trace_w: f64,
+    /// `tr(W^-1 V^-1)` (`-J_o2`, eq. 4); `None` when `W` is singular.
+    #[serde(rename = "trace_Winv_Vinv")]
+    pub trace_winv_vinv: Option<f64>,
+    /// `tr(W^-1)` (Table I); `None` when `W` is singular.
+    #[serde(rename = "trace_Winv")]
+    pub trace_winv: Option<f64>,
+    /// `tr(W_eps^-1 V^-1)`, Problem 2's objective, when `epsilon` is known.
+    #[serde(rename = "trace_Weps_inv_Vinv", skip_serializing_if = "Option::is_none")]
+    pub trace_weps_inv_vinv: Option<f64>,
+    /// `epsilon` used for `W_eps`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub epsilon: Option<f64>,
+    /// Eigenvalues of `W`, descending.
+    pub gramian_eigenvalues: Vec<f64>,
+    /// Eigenvalues of `A + BK` as `[re, im]`.
+    #[serde(serialize_with = "serialize_pairs")]
+    pub closed_loop_eigenvalues: Vec<(f64, f64)>,
+    /// Residuals and the stability margin.
+    pub evidence: Evidence,
+}
+
+/// The evidence attached to a gain's metrics.
+#[derive(Debug, Clone, Serialize)]
+pub struct Evidence {
+    /// Scaled residual of the ARE solution `P*`.
+    pub riccati_residual: f64,
+    /// Largest relative residual among the Lyapunov solves (P, W, W_eps).
+    pub lyapunov_residual: f64,
+    /// Largest real part of the eigenvalues of `A + BK` (negative: stable).
+    pub max_real_closed_loop_eigenvalue: f64,
+}
+
+fn serialize_pairs<S: serde::Serializer>(v: &[(f64, f64)], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeSeq;
+    let mut seq = s.serialize_seq(Some(v.len()))?;
+    for (re, im) in v {
+        seq.serialize_element(&[*re, *im])?;
+    }
+    seq.end()
+}
+
+/// Evaluate all metrics for gain `k` on `problem`, relative to the nominal design `lqr`.
+pub fn evaluate(
+    problem: &Problem,
+    lqr: &Lqr,
+    k: &Mat,
+    epsilon: Option<f64>,
+) -> Result<GainMetrics, AnalysisError> {
+    evaluate_with(problem, lqr, k, epsilon, &problem.c)
+}
+
+/// [`evaluate`] with another sensing matrix `c` (Proposition 3 certificates).
+pub fn evaluate_with(
+    problem: &Problem,
+    lqr: &Lqr,
+    k: &Mat,
+    epsilon: Option<f64>,
+    c: &Mat,
+) -> Result<GainMetrics, AnalysisError> {
+    let (m, max_real) = stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+    let p = cost_matrix(&m, k, &problem.q, &problem.r)?;
+    let w = gramian(&m, c)?;
+    let v = &problem.v;
+    let lq_cost = (&p.x * v).trace();
+    let mut lyap_res = p.residual.max(w.residual);
+    let trace_weps_inv_vinv = match epsilon {
+        Some(eps) => {
+            let we = regularized_gramian(&m, c, eps)?;
+            lyap_res = lyap_res.max(we.residual);
+            trace_inverse(&we.x, v)
+        }
+        None => None,
+    };
+    let n = problem.n();
+    let eye = Mat::identity(n, n);
+    Ok(GainMetrics {
+        k: k.clone(),
+        closed_loop_eigenvalues: linalg::closed_loop_eigenvalues(&m).unwrap_or_default(),
+        closed_loop: m,
+        lq_excess: lq_cost - lqr.cost,
+        lq_cost,
+        lq_cost_optimal: lqr.cost,
+        trace_wv: (&w.x * v).trace(),
+        trace_w: w.x.trace(),
+        trace_winv_vinv: trace_inverse(&w.x, v),
+        trace_winv: trace_inverse(&w.x, &eye),
+        trace_weps_inv_vinv,
+        epsilon,
+        gramian_eigenvalues: linalg::sym_eigenvalues(&w.x),
+        p: p.x,
+        w: w.x,
+        evidence: Evidence {
+            riccati_residual: lqr.riccati_residual,
+            lyapunov_residual: lyap_res,
+            max_real_closed_loop_eigenvalue: max_real,
+        },
+    })
+}

@@ -78,3 +78,8 @@ pub fn matmul(a: &Mat, b: &Mat) -> Mat {
         a * b
     }
 }
+
+/// `serde` helper: serialise a matrix as a list of rows.
+pub fn serialize_rows<S: serde::Serializer>(m: &Mat, s: S) -> Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&to_rows(m), s)
+}

@@ -9,6 +9,7 @@
 pub mod dense;
 pub mod eig;
 pub mod lyapunov;
+pub mod pbh;
 pub mod psd;
 pub mod riccati;
 

@@ -400,7 +400,7 @@ fn chol_small<T: Real>(upper: bool, n: usize, a: &mut [T], lda: usize) -> c_int 
         // A = U' U, column j of U computed from columns 0..j.
         for j in 0..n {
             let (left, right) = a.split_at_mut(j * lda);
-            let colj = &mut right[..n.min(lda)];
+            let colj = &mut right[..n];
             for i in 0..j {
                 // U(i, j) = (A(i, j) - U(0..i, i)' U(0..i, j)) / U(i, i)
                 let ui = &left[i * lda..i * lda + i];
@@ -732,6 +732,9 @@ fn lu_small<T: Real>(n: usize, a: &mut [T], lda: usize, ipiv: &mut [c_int]) -> c
                 .for_each(|v| *v /= d);
         } else if info == 0 {
             info = j as c_int + 1;
+        }
+        if j + 1 == n {
+            break;
         }
         // trailing update A(j+1.., j+1..) -= L(j+1.., j) U(j, j+1..)
         let (left, right) = a.split_at_mut((j + 1) * lda);

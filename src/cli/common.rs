@@ -1,0 +1,42 @@
+//! Helpers shared by the commands: loading problems, resolving parameters, writing JSON.
+
+use super::CliError;
+use crate::model::Problem;
+use std::path::Path;
+
+/// Load and validate a problem file (errors are exit code 2).
+pub fn load_problem(path: &Path) -> Result<Problem, CliError> {
+    Ok(Problem::load(path)?)
+}
+
+/// A design parameter from the flag, else the file's `[design]` table, else `default`;
+/// it must be finite and positive.
+pub fn positive_param(
+    name: &str,
+    flag: Option<f64>,
+    file: Option<f64>,
+    default: Option<f64>,
+) -> Result<f64, CliError> {
+    let v = flag.or(file).or(default).ok_or_else(|| {
+        CliError::Input(format!(
+            "--{name} is required (or set `{name}` in the problem file's [design] table)"
+        ))
+    })?;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(CliError::Input(format!(
+            "--{name} must be a positive finite number, got {v}"
+        )));
+    }
+    Ok(v)
+}
+
+/// Serialise `value` as pretty JSON (non-finite numbers become `null`).
+pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
+    serde_json::to_string_pretty(value)
+        .map_err(|e| CliError::Failed(format!("cannot serialise JSON: {e}")))
+}
+
+/// Map a library error that happened while solving (not while reading input) to exit code 1.
+pub fn failed<E: std::fmt::Display>(context: &str) -> impl FnOnce(E) -> CliError + '_ {
+    move |e| CliError::Failed(format!("{context}: {e}"))
+}

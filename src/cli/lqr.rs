@@ -1,0 +1,135 @@
+//! `advobs lqr FILE [--json]`: the nominal design and the adversary's metrics at `K*`.
+
+use super::common::{load_problem, to_json};
+use super::{CliError, Outcome};
+use crate::metrics::{self, GainMetrics};
+use crate::report::table;
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// Residual above which a result is not certified.
+pub const RESIDUAL_LIMIT: f64 = 1e-8;
+
+/// Arguments of `advobs lqr`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Problem file (TOML).
+    pub file: PathBuf,
+    /// Regularisation epsilon for tr(W_eps^-1 V^-1) (default: the file's [design] epsilon).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// JSON output of `advobs lqr`.
+#[derive(Debug, Serialize)]
+pub struct LqrReport {
+    /// Problem name.
+    pub name: Option<String>,
+    /// `certified` or `not_certified`.
+    pub status: &'static str,
+    /// The metrics of `K*`.
+    #[serde(flatten)]
+    pub metrics: GainMetrics,
+}
+
+/// `true` when the evidence of a gain's metrics passes the residual and stability checks.
+pub fn evidence_ok(m: &GainMetrics) -> bool {
+    m.evidence.riccati_residual <= RESIDUAL_LIMIT
+        && m.evidence.lyapunov_residual <= RESIDUAL_LIMIT
+        && m.evidence.max_real_closed_loop_eigenvalue < 0.0
+}
+
+/// Tables for one gain's metrics (shared by `lqr` and `design`).
+pub fn metrics_text(m: &GainMetrics) -> String {
+    let mut out = String::new();
+    out.push_str(&table::titled_matrix("K", &m.k));
+    out.push_str(&table::titled_matrix("A + BK", &m.closed_loop));
+    out.push_str(&table::titled_matrix("P", &m.p));
+    out.push_str("Performance:\n");
+    out.push_str(&table::key_values(&[
+        ("J_s(K) = tr(PV)", table::num(m.lq_cost)),
+        ("J* = tr(P*V)", table::num(m.lq_cost_optimal)),
+        ("excess tr((P-P*)V)", table::num(m.lq_excess)),
+    ]));
+    out.push_str("Adversary's observability:\n");
+    let opt = |v: Option<f64>| v.map_or("inf (W singular)".to_string(), table::num);
+    let mut rows = vec![
+        ("tr(W V)", table::num(m.trace_wv)),
+        ("tr(W)", table::num(m.trace_w)),
+        ("tr(W^-1 V^-1)", opt(m.trace_winv_vinv)),
+    ];
+    if let Some(eps) = m.epsilon {
+        rows.push((
+            "tr(W_eps^-1 V^-1)",
+            format!("{} (eps = {})", opt(m.trace_weps_inv_vinv), table::num(eps)),
+        ));
+    }
+    let eig: Vec<String> = m.gramian_eigenvalues.iter().map(|v| table::num(*v)).collect();
+    rows.push(("eig(W)", eig.join(", ")));
+    rows.push((
+        "eig(A + BK)",
+        table::complex_list(&m.closed_loop_eigenvalues),
+    ));
+    out.push_str(&table::key_values(&rows));
+    out.push_str("Evidence:\n");
+    out.push_str(&table::key_values(&[
+        ("Riccati residual", format!("{:.2e}", m.evidence.riccati_residual)),
+        ("Lyapunov residual", format!("{:.2e}", m.evidence.lyapunov_residual)),
+        (
+            "max Re eig(A + BK)",
+            format!("{:.4e}", m.evidence.max_real_closed_loop_eigenvalue),
+        ),
+    ]));
+    out
+}
+
+/// Run `advobs lqr`.
+pub fn run(args: Args) -> Result<Outcome, CliError> {
+    let problem = load_problem(&args.file)?;
+    let epsilon = match args.epsilon.or(problem.design.epsilon) {
+        Some(e) if !(e.is_finite() && e > 0.0) => {
+            return Err(CliError::Input(format!(
+                "--epsilon must be a positive finite number, got {e}"
+            )));
+        }
+        e => e,
+    };
+    let nominal = crate::lqr::lqr_for(&problem)
+        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    let m = metrics::evaluate(&problem, &nominal, &nominal.k, epsilon)
+        .map_err(|e| CliError::Failed(format!("evaluating K*: {e}")))?;
+    let ok = evidence_ok(&m);
+    if args.json {
+        let report = LqrReport {
+            name: problem.name.clone(),
+            status: if ok { "certified" } else { "not_certified" },
+            metrics: m,
+        };
+        println!("{}", to_json(&report)?);
+    } else {
+        let title = problem.name.as_deref().unwrap_or("problem");
+        println!(
+            "Nominal LQR design for {title} (n = {}, m = {}, p = {})",
+            problem.n(),
+            problem.m(),
+            problem.p()
+        );
+        print!("{}", metrics_text(&m));
+        println!(
+            "Status: {}",
+            if ok {
+                "certified"
+            } else {
+                "NOT certified (residual or stability check failed)"
+            }
+        );
+    }
+    Ok(if ok {
+        Outcome::Certified
+    } else {
+        Outcome::NotCertified
+    })
+}

@@ -1,0 +1,164 @@
+//! Designing the gain: Problem 1 (minimise `tr(W V)`) and Problem 2 (maximise
+//! `tr(W_eps^-1 V^-1)`), each subject to `tr((P - P*) V) <= lambda`.
+//!
+//! - [`trace_dual`]: Problem 1 exactly, by a scalar dual search over LQR gains (beyond the paper);
+//! - [`trace_sdp`]: Problem 1 by the paper's SDP (Theorem 3, eq. (14), Algorithm 1);
+//! - [`trace_inverse_ccp`]: Problem 2 by the convex-concave procedure (Lemma 4, Algorithm 2);
+//! - [`trace_inverse_gradient`]: Problem 2 by a barrier quasi-Newton method on `K` (beyond the paper).
+//!
+//! Every method returns a [`DesignResult`]: the gain, its metrics recomputed from `K` by Lyapunov
+//! solves (never read off solver variables), and the evidence.
+
+pub mod trace_dual;
+
+use crate::metrics::{AnalysisError, GainMetrics};
+use serde::Serialize;
+
+/// Which of the paper's problems is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Objective {
+    /// Problem 1: minimise `tr(W V)`.
+    Trace,
+    /// Problem 2: maximise `tr(W_eps^-1 V^-1)`.
+    TraceInverse,
+}
+
+/// Which algorithm solves it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Problem 1 by the scalar dual search (one CARE per step).
+    Dual,
+    /// Problem 1 by the SDP of Theorem 3 (Algorithm 1).
+    Sdp,
+    /// Problem 2 by the convex-concave procedure (Algorithm 2).
+    Ccp,
+    /// Problem 2 by barrier quasi-Newton on `K`.
+    Gradient,
+}
+
+/// How a design method stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Converged to the requested tolerance; the result is certified.
+    Converged,
+    /// Hit the iteration limit; the best feasible iterate is returned.
+    MaxIterations,
+    /// The conic solver failed after progress was made; the best feasible iterate is returned.
+    SolverFailedAfterProgress,
+    /// The performance constraint cannot become active (lambda exceeds the reachable excess);
+    /// the returned gain is the best found within the search range.
+    ConstraintInactive,
+    /// The result failed a check (residual, slack or stability); see the notes.
+    NotCertified,
+}
+
+impl Status {
+    /// `true` only for [`Status::Converged`].
+    pub fn is_certified(self) -> bool {
+        self == Status::Converged
+    }
+}
+
+/// Solver statistics (the `solver` object of the JSON output).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SolverInfo {
+    /// Iterations (root-finding steps, interior-point iterations, CCP or quasi-Newton iterations).
+    pub iterations: usize,
+    /// Primal residual reported by the conic solver (SDP methods).
+    pub primal_residual: Option<f64>,
+    /// Dual residual reported by the conic solver (SDP methods).
+    pub dual_residual: Option<f64>,
+    /// Wall-clock seconds.
+    pub solve_seconds: f64,
+    /// Number of Riccati (CARE) solves (dual method).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub riccati_solves: Option<usize>,
+}
+
+/// One iteration of an iterative design (the data of the paper's Figure 3).
+#[derive(Debug, Clone, Serialize)]
+pub struct IterationRecord {
+    /// Iteration index (0 = the starting point).
+    pub iteration: usize,
+    /// `tr(Y_j)` of the CCP iterate (CCP only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub trace_y: Option<f64>,
+    /// The true objective `T = tr(W_eps^-1 V^-1)` recomputed from `K_j`.
+    #[serde(rename = "T")]
+    pub t: f64,
+    /// `tr(W^-1)` recomputed from `K_j` (`None` when `W` is singular).
+    pub trace_winv: Option<f64>,
+    /// Eigenvalues of `W` (descending).
+    pub gramian_eigenvalues: Vec<f64>,
+    /// Eigenvalues of `W_eps` (descending).
+    pub weps_eigenvalues: Vec<f64>,
+    /// `tr((P - P*) V)` recomputed from `K_j`.
+    pub lq_excess: f64,
+    /// Whether the iterate is feasible (stabilizing, excess <= lambda).
+    pub feasible: bool,
+    /// Seconds since the start.
+    pub seconds: f64,
+}
+
+/// The result of a design, with its evidence. Serialises to the JSON of `advobs design`:
+/// the `advobs lqr` keys for the designed `K` plus the keys below.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignResult {
+    /// The problem solved.
+    pub objective: Objective,
+    /// The algorithm.
+    pub method: Method,
+    /// Trade-off parameter.
+    pub lambda: f64,
+    /// How it stopped.
+    pub status: Status,
+    /// `lambda - tr((P - P*) V)`, recomputed from `K` (>= 0 up to tolerance when feasible).
+    pub constraint_slack: f64,
+    /// The optimal multiplier `nu*` of the performance constraint (dual method).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dual_multiplier: Option<f64>,
+    /// Solver statistics.
+    pub solver: SolverInfo,
+    /// The metrics of the designed gain.
+    #[serde(flatten)]
+    pub metrics: GainMetrics,
+    /// Per-iteration history (iterative methods).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub history: Option<Vec<IterationRecord>>,
+    /// Human-readable remarks (why a status is not `converged`, edge cases met).
+    pub notes: Vec<String>,
+}
+
+/// Errors of the design layer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DesignError {
+    /// A parameter is out of range.
+    #[error("{name} must be a positive finite number, got {value}")]
+    BadParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The analysis of a gain failed.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// A matrix equation failed.
+    #[error(transparent)]
+    Linalg(#[from] crate::linalg::LinalgError),
+    /// The method failed without any usable (feasible) result.
+    #[error("{0}")]
+    Failed(String),
+}
+
+/// Check that a design parameter is positive and finite.
+pub fn check_positive(name: &'static str, value: f64) -> Result<f64, DesignError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(DesignError::BadParameter { name, value })
+    }
+}

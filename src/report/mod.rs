@@ -1,0 +1,3 @@
+//! Human-readable output: aligned tables (and, elsewhere in this module, figures and reports).
+
+pub mod table;
