@@ -82,7 +82,7 @@ const UPLO: [u8; 2] = [b'U', b'L'];
 #[test]
 fn gemm_all_combinations() {
     let mut rng = Rng::new(1);
-    let shapes = [(1, 1, 1), (3, 4, 2), (7, 5, 9), (40, 37, 33), (1, 50, 60), (64, 3, 70)];
+    let shapes = [(1, 1, 1), (3, 4, 0), (3, 4, 2), (7, 5, 9), (40, 37, 33), (1, 50, 60), (64, 3, 70)];
     for &(m, n, k) in &shapes {
         for &ta in &TRANS {
             for &tb in &TRANS {
@@ -269,7 +269,7 @@ fn check_tri(u: u8, n: usize, c: &[F], c0: &[F], ldc: usize, want: impl Fn(usize
 #[test]
 fn syrk_all_combinations() {
     let mut rng = Rng::new(5);
-    for &(n, k) in &[(1, 1), (4, 3), (6, 1), (40, 30), (50, 60)] {
+    for &(n, k) in &[(1, 1), (4, 0), (4, 3), (6, 1), (40, 30), (50, 60)] {
         for &u in &UPLO {
             for &t in &TRANS {
                 for &(alpha, beta) in &[(1.0 as F, 0.0 as F), (-0.3, 1.0), (0.6, 0.8), (0.0, 0.0), (0.0, 2.0)] {
@@ -311,7 +311,7 @@ fn syrk_all_combinations() {
 #[test]
 fn syr2k_all_combinations() {
     let mut rng = Rng::new(6);
-    for &(n, k) in &[(1, 1), (5, 2), (3, 8), (40, 30), (45, 60)] {
+    for &(n, k) in &[(1, 1), (4, 0), (5, 2), (3, 8), (40, 30), (45, 60)] {
         for &u in &UPLO {
             for &t in &TRANS {
                 for &(alpha, beta) in &[(1.0 as F, 0.0 as F), (-0.3, 1.0), (0.6, 0.8), (0.0, 0.0)] {
@@ -688,7 +688,8 @@ fn potrf_potrs_keep_other_triangle() {
                 }
             }
             // potrs, nrhs 1 and 3, ldb > n
-            for &nrhs in &[1usize, 3] {
+            fill_other(&mut a, n, lda, u, F::NAN); // potrs must not read it
+            for &nrhs in &[1usize, 5] {
                 let ldb = n + 2;
                 let b0 = rand_mat(&mut rng, n, nrhs, ldb);
                 let mut b = b0.clone();
@@ -760,7 +761,7 @@ fn potrf_potrs_bad_arguments() {
 fn gesv_residual_and_pivots() {
     let mut rng = Rng::new(13);
     for &n in &[1usize, 2, 6, 47, 49, 90] {
-        for &nrhs in &[1usize, 4] {
+        for &nrhs in &[1usize, 5] {
             let (lda, ldb) = (n + 1, n + 2);
             let a0 = rand_mat(&mut rng, n, n, lda);
             let b0 = rand_mat(&mut rng, n, nrhs, ldb);
@@ -873,7 +874,7 @@ fn gesdd_all_jobs() {
         let lda = m + 1;
         let a0 = rand_mat(&mut rng, m, n, lda);
         let mut s_ref: Option<Vec<F>> = None;
-        for &jobz in &[b'S', b'A', b'O', b'N'] {
+        for &jobz in b"SAON" {
             let (ucols, vtrows) = match jobz {
                 b'A' => (m, n),
                 b'S' => (mn, mn),
