@@ -131,3 +131,85 @@ fn carex_4_1_integrator_chain() {
     // Closed form for one entry: X(1, n) = sqrt(q r) = 1.
     assert!((s.x[(0, n - 1)] - 1.0).abs() < 1e-8, "X(1,n) = {}", s.x[(0, n - 1)]);
 }
+
+/// The non-default, harder parameter files: the solver must either return a certified solution
+/// (stabilizing, scaled residual < 1e-10, `X_exact` to 1e-6 where known) or a typed refusal;
+/// never an `Ok` holding a wrong answer.
+fn check_solved_or_refused(file: &str) -> bool {
+    let c = load(file);
+    match care(&c.a, &c.b, &c.q, &c.r) {
+        Ok(s) => {
+            assert!(s.residual < 1e-10, "{file}: Ok with residual {:.2e}", s.residual);
+            let g = riccati_g(&c.b, &c.r).unwrap();
+            let max_real = max_real_eigenvalue(&(&c.a - &g * &s.x));
+            assert!(max_real < 0.0, "{file}: Ok but not stabilizing ({max_real:.2e})");
+            if let Some(x) = &c.x_exact {
+                let rel = (&s.x - x).norm() / x.norm();
+                assert!(rel < 1e-6, "{file}: Ok but relative error {rel:.2e} vs X_exact");
+            }
+            true
+        }
+        Err(LinalgError::NoStabilizingSolution { .. } | LinalgError::NotConverged { .. }) => false,
+        Err(e) => panic!("{file}: unexpected error kind {e:?}"),
+    }
+}
+
+#[test]
+fn carex_hard_parameters_solved_or_refused() {
+    for file in [
+        "carex_2_1_eps1e-8.json",
+        "carex_2_2_eps1e-12.json",
+        "carex_2_3_eps1e10.json",
+        "carex_2_4_eps1e-9.json",
+        "carex_2_5_eps1e-4.json",
+        "carex_2_6_eps1e7.json",
+        "carex_2_7_eps1e-8.json",
+    ] {
+        check_solved_or_refused(file);
+    }
+}
+
+/// CAREX 2.5 at eps = 1e-4: `X_exact = [[2, 1], [1, 1]]` for every eps and the closed loop has
+/// eigenvalues `-eps +- i` (Laub 1992), a stabilizing solution 1e-4 away from the axis.
+#[test]
+fn carex_2_5_eps1e_4_closed_loop_poles() {
+    let c = load("carex_2_5_eps1e-4.json");
+    let s = care(&c.a, &c.b, &c.q, &c.r).unwrap();
+    let g = riccati_g(&c.b, &c.r).unwrap();
+    let ev = advobs::linalg::closed_loop_eigenvalues(&(&c.a - &g * &s.x)).unwrap();
+    for (re, im) in ev {
+        assert!((re + 1e-4).abs() < 1e-9 && (im.abs() - 1.0).abs() < 1e-9, "{re} {im}");
+    }
+}
+
+/// CAREX 2.8: if a solution is returned, its closed-loop poles near `+-i` must have the real part
+/// `-eps^2/2 = -5e-13` that the return-difference factorisation predicts (data note); refusing
+/// is also correct.
+#[test]
+fn carex_2_8_pole_real_part_matches_theory() {
+    let c = load("carex_2_8.json");
+    match care(&c.a, &c.b, &c.q, &c.r) {
+        Ok(s) => {
+            assert!(s.residual < 1e-10);
+            let predicted = -0.5 * 1e-6f64.powi(2);
+            let rel = (s.max_real_closed_loop - predicted).abs() / predicted.abs();
+            assert!(rel < 0.05, "max real part {:.3e}", s.max_real_closed_loop);
+        }
+        Err(e) => assert!(matches!(e, LinalgError::NoStabilizingSolution { .. }), "{e:?}"),
+    }
+}
+
+/// Warm start from the solution of a nearby problem (CAREX 1.5 with Q scaled by 1.1): Newton–
+/// Kleinman reaches the cold solver's answer in a few steps.
+#[test]
+fn carex_1_5_warm_start_continuation() {
+    let c = load("carex_1_5.json");
+    let cold = care(&c.a, &c.b, &c.q, &c.r).unwrap();
+    let q2 = &c.q * 1.1;
+    let target = care(&c.a, &c.b, &q2, &c.r).unwrap();
+    let warm = advobs::linalg::care_warm(&c.a, &c.b, &q2, &c.r, &cold.x).unwrap();
+    assert!(warm.residual < 1e-12, "residual {:.2e}", warm.residual);
+    assert!(warm.newton_steps <= 6, "{} steps", warm.newton_steps);
+    let rel = (&warm.x - &target.x).norm() / target.x.norm();
+    assert!(rel < 1e-10, "warm vs cold {rel:.2e}");
+}

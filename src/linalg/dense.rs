@@ -16,9 +16,17 @@ pub fn symmetrize(m: &Mat) -> Mat {
 }
 
 /// Spectral norm (largest singular value); 0 for empty matrices.
+///
+/// Large matrices use `faer`'s singular values (bidiagonal divide and conquer, much faster than
+/// `nalgebra`'s SVD at n ~ 1000); if that fails to converge, `nalgebra`'s SVD is the fallback.
 pub fn spectral_norm(m: &Mat) -> f64 {
     if m.is_empty() {
         return 0.0;
+    }
+    if m.nrows().min(m.ncols()) > FAER_THRESHOLD
+        && let Ok(sv) = as_faer(m).singular_values()
+    {
+        return sv.iter().cloned().fold(0.0, f64::max);
     }
     let svd = m.clone().svd(false, false);
     svd.singular_values.iter().cloned().fold(0.0, f64::max)
@@ -56,10 +64,7 @@ pub fn inverse(m: &Mat) -> Option<Mat> {
     }
     let inv = if n > FAER_THRESHOLD {
         use faer::linalg::solvers::DenseSolveCore;
-        let fm = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
-        let lu = fm.partial_piv_lu();
-        let fi = lu.inverse();
-        Mat::from_fn(n, n, |i, j| fi[(i, j)])
+        from_faer(as_faer(m).partial_piv_lu().inverse().as_ref())
     } else {
         m.clone().try_inverse()?
     };
@@ -70,10 +75,7 @@ pub fn inverse(m: &Mat) -> Option<Mat> {
 pub fn matmul(a: &Mat, b: &Mat) -> Mat {
     let (n, k, m) = (a.nrows(), a.ncols(), b.ncols());
     if n.min(k).min(m) > FAER_THRESHOLD * 2 {
-        let fa = faer::MatRef::from_column_major_slice(a.as_slice(), n, k);
-        let fb = faer::MatRef::from_column_major_slice(b.as_slice(), k, m);
-        let c = fa * fb;
-        Mat::from_fn(n, m, |i, j| c[(i, j)])
+        from_faer((as_faer(a) * as_faer(b)).as_ref())
     } else {
         a * b
     }
@@ -82,4 +84,14 @@ pub fn matmul(a: &Mat, b: &Mat) -> Mat {
 /// `serde` helper: serialise a matrix as a list of rows.
 pub fn serialize_rows<S: serde::Serializer>(m: &Mat, s: S) -> Result<S::Ok, S::Error> {
     serde::Serialize::serialize(&to_rows(m), s)
+}
+
+/// Zero-copy `faer` view of a matrix (both libraries store columns contiguously).
+pub fn as_faer(m: &Mat) -> faer::MatRef<'_, f64> {
+    faer::MatRef::from_column_major_slice(m.as_slice(), m.nrows(), m.ncols())
+}
+
+/// Copy a `faer` matrix (any strides) into a [`Mat`].
+pub fn from_faer(m: faer::MatRef<'_, f64>) -> Mat {
+    Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
 }

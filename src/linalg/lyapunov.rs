@@ -1,20 +1,64 @@
-//! Continuous Lyapunov equations `A X + X A' + Q = 0` by Bartels–Stewart on the real Schur form.
+//! Continuous Lyapunov equations `A X + X A' + Q = 0`: Bartels–Stewart, and the matrix sign
+//! function for large Hurwitz `A`.
 //!
-//! Written by hand: neither `nalgebra` nor `faer` ships a Lyapunov/Sylvester solver. The real
-//! Schur form `A = U T U'` comes from `nalgebra`; the quasi-triangular equation
-//! `T Y + Y T' + U'QU = 0` is solved column block by column block (1x1 and 2x2 diagonal blocks,
-//! each a Kronecker system of order at most 4), and `X = U Y U'`. The method is backward stable.
+//! Written by hand: neither `nalgebra` nor `faer` ships a Lyapunov/Sylvester solver.
+//!
+//! - **Bartels–Stewart** (the reference method, backward stable, any `A` without eigenvalue pairs
+//!   `l_i + l_j = 0`): the real Schur form `A = U T U'` comes from `nalgebra`; the
+//!   quasi-triangular equation `T Y + Y T' + U'QU = 0` is solved column block by column block
+//!   (1x1 and 2x2 diagonal blocks, each a Kronecker system of order at most 4, solved on the
+//!   stack), and `X = U Y U'`. `nalgebra`'s Schur decomposition is unblocked: 0.3 s at n = 500,
+//!   2.5 s at n = 1000.
+//! - **Sign function** (Roberts 1971; used when `A` is Hurwitz and n >= [`SIGN_MIN_N`]): the
+//!   Newton iteration `A_{k+1} = (c A_k + A_k^-1 / c) / 2`,
+//!   `Q_{k+1} = (c Q_k + A_k^-1 Q_k A_k^-T / c) / 2` (determinant scaling
+//!   `c = |det A_k|^(-1/n)`) converges quadratically to `A_inf = -I`, `Q_inf = 2X`. It is all LU
+//!   inverses and products, which `faer` runs blocked and in parallel: several times faster than
+//!   the Schur decomposition at n >= 200. It is not backward stable for far-from-normal `A`, so
+//!   every result is residual-checked, refined by defect correction with the same stored
+//!   iterates, and recomputed by Bartels–Stewart if the residual stays above
+//!   [`SIGN_ACCEPT_RESIDUAL`].
+//!
+//! [`LyapunovSolver`] keeps the factorisation of `A` (the Schur form, or the sign iterates
+//! `(c_k, A_k^-1)`), so several right-hand sides with the same `A` (a closed loop's cost and
+//! Gramian) pay for it once.
 
+use super::dense::{as_faer, from_faer};
 use super::{LinalgError, check_finite, check_square};
 use crate::Mat;
+use faer::linalg::solvers::DenseSolveCore;
+use std::sync::OnceLock;
+
+/// Smallest order at which a Hurwitz `A` is solved by the sign function (below it the Schur
+/// decomposition is cheap and Bartels–Stewart is the more accurate choice).
+pub const SIGN_MIN_N: usize = 160;
+/// A sign-function solution whose relative residual exceeds this after refinement is recomputed
+/// by Bartels–Stewart.
+pub const SIGN_ACCEPT_RESIDUAL: f64 = 1e-12;
+/// Sign-function results are refined (defect correction) while their residual exceeds this.
+const SIGN_REFINE_ABOVE: f64 = 1e-14;
+/// Iteration cap of the sign function (it needs ~6-12 steps when it converges at all).
+const SIGN_MAX_ITERATIONS: usize = 60;
+
+/// Which algorithm produced a Lyapunov solution.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LyapunovMethod {
+    /// Bartels–Stewart on the real Schur form.
+    BartelsStewart,
+    /// Scaled Newton iteration for the matrix sign function (Hurwitz `A` only).
+    SignFunction,
+}
 
 /// A solved Lyapunov equation with its evidence.
 #[derive(Debug, Clone)]
 pub struct Lyapunov {
     /// The solution `X`.
     pub x: Mat,
-    /// Relative residual `||A X + X A' + Q||_F / (2 ||A||_F ||X||_F + ||Q||_F)`.
+    /// Relative residual `||A X + X A' + Q||_F / (2 ||A||_F ||X||_F + ||Q||_F)` of the equation
+    /// actually solved (for [`lyap_adjoint`], of `A'X + XA + Q = 0`).
     pub residual: f64,
+    /// The algorithm that produced `x`.
+    pub method: LyapunovMethod,
 }
 
 /// Solve `A X + X A' + Q = 0` (MATLAB's `lyap(A, Q)` convention).
@@ -22,49 +66,322 @@ pub struct Lyapunov {
 /// Fails with [`LinalgError::LyapunovSingular`] when `A` has eigenvalues `l_i + l_j ~ 0`. When `Q`
 /// is symmetric the returned `X` is exactly symmetric.
 pub fn lyap(a: &Mat, q: &Mat) -> Result<Lyapunov, LinalgError> {
-    let n = a.nrows();
-    check_square(a, n, "A (Lyapunov)")?;
-    check_square(q, n, "Q (Lyapunov)")?;
-    check_finite(a, "A (Lyapunov)")?;
-    check_finite(q, "Q (Lyapunov)")?;
-    if n == 0 {
-        return Ok(Lyapunov {
-            x: Mat::zeros(0, 0),
-            residual: 0.0,
-        });
-    }
-    let schur = a
-        .clone()
-        .try_schur(f64::EPSILON, 0)
-        .ok_or(LinalgError::NotConverged {
-            what: "real Schur decomposition",
-            iterations: 0,
-        })?;
-    let (u, t) = schur.unpack();
-    let f = u.transpose() * q * &u;
-    let y = solve_quasi_triangular(&t, &f)?;
-    let mut x = &u * y * u.transpose();
-    let symmetric_q = (q - q.transpose()).norm() <= 1e-14 * q.norm();
-    if symmetric_q {
-        x = super::symmetrize(&x);
-    }
-    if !super::is_finite(&x) {
-        return Err(LinalgError::LyapunovSingular);
-    }
-    let residual = lyap_residual(a, &x, q);
-    Ok(Lyapunov { x, residual })
+    LyapunovSolver::new(a)?.solve(q)
 }
 
 /// Solve `A' X + X A + Q = 0` (the observability / cost form used by the paper's eqs. (3), (5)).
 pub fn lyap_adjoint(a: &Mat, q: &Mat) -> Result<Lyapunov, LinalgError> {
-    lyap(&a.transpose(), q)
+    LyapunovSolver::adjoint(a)?.solve(q)
 }
 
 /// Relative residual of `A X + X A' + Q = 0`.
 pub fn lyap_residual(a: &Mat, x: &Mat, q: &Mat) -> f64 {
-    let r = a * x + x * a.transpose() + q;
+    let r = super::dense::matmul(a, x) + super::dense::matmul(x, &a.transpose()) + q;
     let scale = 2.0 * a.norm() * x.norm() + q.norm();
     if scale == 0.0 { 0.0 } else { r.norm() / scale }
+}
+
+/// A factorised Lyapunov operator `X -> A X + X A'`, reusable for several right-hand sides.
+///
+/// `LyapunovSolver::new(a)?.solve(q)` is [`lyap`]; `LyapunovSolver::adjoint(a)` serves
+/// `A'X + XA + Q = 0` like [`lyap_adjoint`].
+#[derive(Debug)]
+pub struct LyapunovSolver {
+    /// The `A` of `A X + X A' + Q = 0` (already transposed for [`LyapunovSolver::adjoint`]).
+    a: Mat,
+    /// Sign-function iterates when `A` is large and Hurwitz.
+    sign: Option<SignIterates>,
+    /// Real Schur form, computed eagerly when the sign function is not used, lazily for fallback.
+    schur: OnceLock<Result<RealSchur, LinalgError>>,
+}
+
+#[derive(Debug)]
+struct SignIterates {
+    /// `(c_k, A_k^-1)` of every Newton step.
+    steps: Vec<(f64, faer::Mat<f64>)>,
+}
+
+#[derive(Debug)]
+struct RealSchur {
+    u: Mat,
+    t: Mat,
+}
+
+impl LyapunovSolver {
+    /// Factorise `A` for `A X + X A' + Q = 0`.
+    pub fn new(a: &Mat) -> Result<Self, LinalgError> {
+        let n = a.nrows();
+        check_square(a, n, "A (Lyapunov)")?;
+        check_finite(a, "A (Lyapunov)")?;
+        Self::from_owned(a.clone())
+    }
+
+    /// Factorise `A` for the adjoint equation `A'X + XA + Q = 0`.
+    pub fn adjoint(a: &Mat) -> Result<Self, LinalgError> {
+        let n = a.nrows();
+        check_square(a, n, "A (Lyapunov)")?;
+        check_finite(a, "A (Lyapunov)")?;
+        Self::from_owned(a.transpose())
+    }
+
+    /// Factorise `A` for `A X + X A' + Q = 0` with a chosen method, whatever the size (for
+    /// cross-checks and benchmarks). The sign function fails with
+    /// [`LinalgError::NotConverged`] unless `A` is Hurwitz; its solutions still fall back to
+    /// Bartels–Stewart when their residual is poor.
+    pub fn with_method(a: &Mat, method: LyapunovMethod) -> Result<Self, LinalgError> {
+        let n = a.nrows();
+        check_square(a, n, "A (Lyapunov)")?;
+        check_finite(a, "A (Lyapunov)")?;
+        let sign = match method {
+            LyapunovMethod::SignFunction => {
+                Some(sign_iterates(a).ok_or(LinalgError::NotConverged {
+                    what: "sign-function Lyapunov iteration (A not Hurwitz?)",
+                    iterations: SIGN_MAX_ITERATIONS,
+                })?)
+            }
+            LyapunovMethod::BartelsStewart => None,
+        };
+        let solver = Self {
+            a: a.clone(),
+            sign,
+            schur: OnceLock::new(),
+        };
+        if solver.sign.is_none() {
+            solver.schur()?;
+        }
+        Ok(solver)
+    }
+
+    fn from_owned(a: Mat) -> Result<Self, LinalgError> {
+        let sign = if a.nrows() >= SIGN_MIN_N {
+            sign_iterates(&a)
+        } else {
+            None
+        };
+        let solver = Self {
+            a,
+            sign,
+            schur: OnceLock::new(),
+        };
+        if solver.sign.is_none() {
+            solver.schur()?;
+        }
+        Ok(solver)
+    }
+
+    /// Order of `A`.
+    pub fn dim(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// The method [`LyapunovSolver::solve`] tries first.
+    pub fn method(&self) -> LyapunovMethod {
+        if self.sign.is_some() {
+            LyapunovMethod::SignFunction
+        } else {
+            LyapunovMethod::BartelsStewart
+        }
+    }
+
+    /// Whether `A` is Hurwitz: known from the sign iteration (it converged to `-I`) or read off
+    /// the Schur form's diagonal blocks.
+    pub fn is_hurwitz(&self) -> bool {
+        if self.sign.is_some() {
+            return true;
+        }
+        match self.schur() {
+            Ok(s) => max_real_quasi_triangular(&s.t) < 0.0,
+            Err(_) => false,
+        }
+    }
+
+    fn schur(&self) -> Result<&RealSchur, LinalgError> {
+        self.schur
+            .get_or_init(|| real_schur(&self.a))
+            .as_ref()
+            .map_err(Clone::clone)
+    }
+
+    /// Solve the factorised equation for the right-hand side `Q`.
+    pub fn solve(&self, q: &Mat) -> Result<Lyapunov, LinalgError> {
+        let n = self.dim();
+        check_square(q, n, "Q (Lyapunov)")?;
+        check_finite(q, "Q (Lyapunov)")?;
+        if n == 0 {
+            return Ok(Lyapunov {
+                x: Mat::zeros(0, 0),
+                residual: 0.0,
+                method: LyapunovMethod::BartelsStewart,
+            });
+        }
+        let symmetric = (q - q.transpose()).norm() <= 1e-14 * q.norm();
+        if let Some(sign) = &self.sign
+            && let Some(sol) = self.solve_sign(sign, q, symmetric)
+            && sol.residual <= SIGN_ACCEPT_RESIDUAL
+        {
+            return Ok(sol);
+        }
+        self.solve_schur(q, symmetric)
+    }
+
+    fn solve_schur(&self, q: &Mat, symmetric: bool) -> Result<Lyapunov, LinalgError> {
+        let RealSchur { u, t } = self.schur()?;
+        let f = super::dense::matmul(&super::dense::matmul(&u.transpose(), q), u);
+        let y = solve_quasi_triangular(t, &f)?;
+        let mut x = super::dense::matmul(&super::dense::matmul(u, &y), &u.transpose());
+        if symmetric {
+            x = super::symmetrize(&x);
+        }
+        if !super::is_finite(&x) {
+            return Err(LinalgError::LyapunovSingular);
+        }
+        let residual = lyap_residual(&self.a, &x, q);
+        Ok(Lyapunov {
+            x,
+            residual,
+            method: LyapunovMethod::BartelsStewart,
+        })
+    }
+
+    /// Sign-function solution with defect-correction refinement; `None` if it is not finite.
+    fn solve_sign(&self, sign: &SignIterates, q: &Mat, symmetric: bool) -> Option<Lyapunov> {
+        let a = as_faer(&self.a);
+        let qf = as_faer(q);
+        let mut x = sign.apply(qf, symmetric);
+        let mut res = faer_residual(a, x.as_ref(), qf);
+        let mut residual = res.1;
+        for _ in 0..3 {
+            if residual.is_nan() || residual <= SIGN_REFINE_ABOVE {
+                break;
+            }
+            // A E + E A' + R = 0 with R the residual of X; X + E solves the original equation.
+            let e = sign.apply(res.0.as_ref(), symmetric);
+            let xn = &x + &e;
+            let rn = faer_residual(a, xn.as_ref(), qf);
+            if rn.1.is_nan() || rn.1 >= residual {
+                break;
+            }
+            x = xn;
+            res = rn;
+            residual = res.1;
+        }
+        if !residual.is_finite() {
+            return None;
+        }
+        let mut x = from_faer(x.as_ref());
+        if symmetric {
+            x = super::symmetrize(&x);
+        }
+        Some(Lyapunov {
+            x,
+            residual,
+            method: LyapunovMethod::SignFunction,
+        })
+    }
+}
+
+impl SignIterates {
+    /// Run the `Q` recursion through the stored iterates and return `X = Q_inf / 2`.
+    fn apply(&self, q: faer::MatRef<'_, f64>, symmetric: bool) -> faer::Mat<f64> {
+        let mut qk = q.to_owned();
+        for (c, inv) in &self.steps {
+            let t = inv * &qk;
+            let m = &t * inv.transpose();
+            qk = faer::Scale(0.5 * c) * &qk + faer::Scale(0.5 / c) * &m;
+            if symmetric {
+                qk = faer::Scale(0.5) * (&qk + qk.transpose());
+            }
+        }
+        faer::Scale(0.5) * &qk
+    }
+}
+
+/// Residual matrix and relative residual of `A X + X A' + Q = 0`, in `faer`.
+fn faer_residual(
+    a: faer::MatRef<'_, f64>,
+    x: faer::MatRef<'_, f64>,
+    q: faer::MatRef<'_, f64>,
+) -> (faer::Mat<f64>, f64) {
+    let r = a * x + x * a.transpose() + q;
+    let scale = 2.0 * a.norm_l2() * x.norm_l2() + q.norm_l2();
+    let rel = if scale == 0.0 {
+        0.0
+    } else {
+        r.norm_l2() / scale
+    };
+    (r, rel)
+}
+
+/// Scaled Newton sign iteration on `A`; `None` unless it converges to `-I` (`A` Hurwitz).
+fn sign_iterates(a: &Mat) -> Option<SignIterates> {
+    let n = a.nrows();
+    let mut ak = as_faer(a).to_owned();
+    let eye = faer::Mat::<f64>::identity(n, n);
+    let sqrt_n = (n as f64).sqrt();
+    let mut steps = Vec::new();
+    let mut scale = true;
+    let mut prev_dist = f64::INFINITY;
+    let mut last = false;
+    for _ in 0..SIGN_MAX_ITERATIONS {
+        let lu = ak.partial_piv_lu();
+        let u = lu.U();
+        let mut logdet = 0.0;
+        for i in 0..n {
+            let d = u[(i, i)].abs();
+            if !(d > 0.0 && d.is_finite()) {
+                return None;
+            }
+            logdet += d.ln();
+        }
+        let c = if scale {
+            (-logdet / n as f64).exp()
+        } else {
+            1.0
+        };
+        if !(c.is_finite() && c > 0.0) {
+            return None;
+        }
+        let inv = lu.inverse();
+        let next = faer::Scale(0.5 * c) * &ak + faer::Scale(0.5 / c) * &inv;
+        if !next.norm_l2().is_finite() {
+            return None;
+        }
+        steps.push((c, inv));
+        let change = (&next - &ak).norm_l2() / next.norm_l2();
+        let dist = (&next + &eye).norm_l2() / sqrt_n;
+        ak = next;
+        if change < 1e-2 {
+            scale = false;
+        }
+        if last || dist <= 1e-14 {
+            return (dist < 1e-9).then_some(SignIterates { steps });
+        }
+        // Quadratic convergence: once the distance to -I is below 1e-7 one more step reaches
+        // rounding level. Stagnation near convergence is the rounding floor.
+        if dist < 1e-7 || (prev_dist < 1e-4 && dist > 0.5 * prev_dist) {
+            last = true;
+        }
+        // Converged to a sign matrix other than -I: A is not Hurwitz.
+        if change < 1e-10 && dist > 1e-3 {
+            return None;
+        }
+        prev_dist = dist;
+    }
+    None
+}
+
+fn real_schur(a: &Mat) -> Result<RealSchur, LinalgError> {
+    let n = a.nrows();
+    let cap = 100 * n.max(10);
+    let schur = a
+        .clone()
+        .try_schur(f64::EPSILON, cap)
+        .ok_or(LinalgError::NotConverged {
+            what: "real Schur decomposition",
+            iterations: cap,
+        })?;
+    let (u, t) = schur.unpack();
+    Ok(RealSchur { u, t })
 }
 
 /// Diagonal blocks `(start, size)` of a real quasi-upper-triangular matrix.
@@ -84,78 +401,191 @@ fn blocks(t: &Mat) -> Vec<(usize, usize)> {
     out
 }
 
-/// Solve `T Y + Y T' + F = 0` for quasi-upper-triangular `T`.
+/// Largest real part of the eigenvalues of a real quasi-upper-triangular matrix.
+fn max_real_quasi_triangular(t: &Mat) -> f64 {
+    blocks(t)
+        .iter()
+        .map(|&(i, s)| {
+            if s == 1 {
+                t[(i, i)]
+            } else {
+                let (a, b, c, d) = (t[(i, i)], t[(i, i + 1)], t[(i + 1, i)], t[(i + 1, i + 1)]);
+                let disc = (a - d) * (a - d) + 4.0 * b * c;
+                0.5 * (a + d) + 0.5 * disc.max(0.0).sqrt()
+            }
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// `y += alpha x`.
+#[inline]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// Solve `T Y + Y T' + F = 0` for quasi-upper-triangular `T`, working on the column-major
+/// storage directly (no per-block allocation).
 fn solve_quasi_triangular(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
     let n = t.nrows();
     let bl = blocks(t);
-    let tnorm = t.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
+    let ts = t.as_slice();
+    let tnorm = t
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
     let tol = 64.0 * f64::EPSILON * tnorm;
-    let mut y = Mat::zeros(n, n);
+    // `y` holds the right-hand side -F and is overwritten by the solution, column block by block
+    // from the last (T' is lower triangular, so column j needs the columns after it).
+    let mut y: Vec<f64> = f.as_slice().iter().map(|v| -v).collect();
     for &(j0, sj) in bl.iter().rev() {
         let after = j0 + sj;
-        // rhs = -F[:, jb] - Y[:, after..] T[jb, after..]'
-        let mut rhs: Mat = -f.columns(j0, sj).into_owned();
-        if after < n {
-            let na = n - after;
-            rhs -= y.columns(after, na) * t.view((j0, after), (sj, na)).transpose();
-        }
-        // Solve T Z + Z S = rhs with S = T[jb, jb]' by back substitution over row blocks.
-        let tjj = t.view((j0, j0), (sj, sj)).into_owned();
-        for &(i0, si) in bl.iter().rev() {
-            let tii = t.view((i0, i0), (si, si)).into_owned();
-            let r = rhs.view((i0, 0), (si, sj)).into_owned();
-            let z = small_sylvester(&tii, &tjj, &r, tol)?;
-            // rhs[0..i0, :] -= T[0..i0, ib] * Z_i
-            if i0 > 0 {
-                let upd = t.view((0, i0), (i0, si)) * &z;
-                let mut top = rhs.view_mut((0, 0), (i0, sj));
-                top -= upd;
+        let (head, tail) = y.split_at_mut(after * n);
+        let cols = &mut head[j0 * n..];
+        // rhs(:, jb) -= sum_{l >= after} Y(:, l) T(jb, l)
+        for l in after..n {
+            let yl = &tail[(l - after) * n..(l - after + 1) * n];
+            for jj in 0..sj {
+                let coef = ts[(j0 + jj) + l * n];
+                if coef != 0.0 {
+                    axpy(-coef, yl, &mut cols[jj * n..(jj + 1) * n]);
+                }
             }
-            rhs.view_mut((i0, 0), (si, sj)).copy_from(&z);
         }
-        y.columns_mut(j0, sj).copy_from(&rhs);
+        // T Z + Z Tjj' = rhs by back substitution over the row blocks.
+        let tjj = [
+            ts[j0 + j0 * n],
+            if sj == 2 { ts[j0 + (j0 + 1) * n] } else { 0.0 },
+            if sj == 2 { ts[j0 + 1 + j0 * n] } else { 0.0 },
+            if sj == 2 {
+                ts[j0 + 1 + (j0 + 1) * n]
+            } else {
+                0.0
+            },
+        ];
+        for &(i0, si) in bl.iter().rev() {
+            let tii = [
+                ts[i0 + i0 * n],
+                if si == 2 { ts[i0 + (i0 + 1) * n] } else { 0.0 },
+                if si == 2 { ts[i0 + 1 + i0 * n] } else { 0.0 },
+                if si == 2 {
+                    ts[i0 + 1 + (i0 + 1) * n]
+                } else {
+                    0.0
+                },
+            ];
+            // r[b * si + i] = rhs(i0 + i, b)
+            let mut r = [0.0; 4];
+            for b in 0..sj {
+                for i in 0..si {
+                    r[b * si + i] = cols[b * n + i0 + i];
+                }
+            }
+            small_sylvester(&tii, si, &tjj, sj, &mut r, tol)?;
+            for b in 0..sj {
+                for i in 0..si {
+                    cols[b * n + i0 + i] = r[b * si + i];
+                }
+            }
+            // rhs(0..i0, :) -= T(0..i0, ib) Z
+            if i0 > 0 {
+                for b in 0..sj {
+                    for i in 0..si {
+                        let coef = r[b * si + i];
+                        if coef != 0.0 {
+                            let tcol = &ts[(i0 + i) * n..(i0 + i) * n + i0];
+                            axpy(-coef, tcol, &mut cols[b * n..b * n + i0]);
+                        }
+                    }
+                }
+            }
+        }
     }
-    Ok(y)
+    Ok(Mat::from_vec(n, n, y))
 }
 
-/// Solve `Tii Z + Z Tjj' = R` (order <= 2 each) through its Kronecker form
-/// `(I (x) Tii + Tjj (x) I) vec(Z) = vec(R)`.
-fn small_sylvester(tii: &Mat, tjj: &Mat, r: &Mat, tol: f64) -> Result<Mat, LinalgError> {
-    let (si, sj) = (tii.nrows(), tjj.nrows());
+/// Solve `Tii Z + Z Tjj' = R` (orders `si, sj <= 2`; blocks stored row-major as `[t00, t01, t10,
+/// t11]`, `R`/`Z` as `vec` in `r`) through its Kronecker form
+/// `(I (x) Tii + Tjj (x) I) vec(Z) = vec(R)`, by Gaussian elimination with complete pivoting.
+fn small_sylvester(
+    tii: &[f64; 4],
+    si: usize,
+    tjj: &[f64; 4],
+    sj: usize,
+    r: &mut [f64; 4],
+    tol: f64,
+) -> Result<(), LinalgError> {
     if si == 1 && sj == 1 {
-        let d = tii[(0, 0)] + tjj[(0, 0)];
+        let d = tii[0] + tjj[0];
         if d.abs() <= tol {
             return Err(LinalgError::LyapunovSingular);
         }
-        return Ok(Mat::from_element(1, 1, r[(0, 0)] / d));
+        r[0] /= d;
+        return Ok(());
     }
     let k = si * sj;
-    let mut m = Mat::zeros(k, k);
+    let mut m = [[0.0f64; 4]; 4];
     for b in 0..sj {
         for a in 0..sj {
             for i in 0..si {
                 for j in 0..si {
                     let mut v = 0.0;
                     if a == b {
-                        v += tii[(i, j)];
+                        v += tii[i * 2 + j];
                     }
                     if i == j {
-                        v += tjj[(b, a)];
+                        v += tjj[b * 2 + a];
                     }
-                    m[(b * si + i, a * si + j)] = v;
+                    m[b * si + i][a * si + j] = v;
                 }
             }
         }
     }
-    let rhs = nalgebra::DVector::from_column_slice(r.as_slice());
-    let lu = m.full_piv_lu();
-    let u = lu.u();
-    let min_piv = (0..k).map(|i| u[(i, i)].abs()).fold(f64::INFINITY, f64::min);
-    if min_piv <= tol {
-        return Err(LinalgError::LyapunovSingular);
+    let mut perm = [0usize, 1, 2, 3];
+    for p in 0..k {
+        let (mut pi, mut pj, mut best) = (p, p, -1.0);
+        for (i, row) in m.iter().enumerate().take(k).skip(p) {
+            for (j, v) in row.iter().enumerate().take(k).skip(p) {
+                if v.abs() > best {
+                    (pi, pj, best) = (i, j, v.abs());
+                }
+            }
+        }
+        if best <= tol {
+            return Err(LinalgError::LyapunovSingular);
+        }
+        m.swap(p, pi);
+        r.swap(p, pi);
+        if pj != p {
+            for row in m.iter_mut() {
+                row.swap(p, pj);
+            }
+            perm.swap(p, pj);
+        }
+        for i in p + 1..k {
+            let l = m[i][p] / m[p][p];
+            if l != 0.0 {
+                let (top, rest) = m.split_at_mut(i);
+                for (x, y) in rest[0][p..k].iter_mut().zip(&top[p][p..k]) {
+                    *x -= l * y;
+                }
+                r[i] -= l * r[p];
+            }
+        }
     }
-    let sol = lu.solve(&rhs).ok_or(LinalgError::LyapunovSingular)?;
-    Ok(Mat::from_column_slice(si, sj, sol.as_slice()))
+    let mut z = [0.0; 4];
+    for p in (0..k).rev() {
+        let mut s = r[p];
+        for j in p + 1..k {
+            s -= m[p][j] * z[j];
+        }
+        z[p] = s / m[p][p];
+    }
+    for p in 0..k {
+        r[perm[p]] = z[p];
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -187,5 +617,42 @@ mod tests {
         let a = dmatrix![0.0, 1.0; -1.0, 0.0]; // eigenvalues +-i: l1 + l2 = 0
         let q = Mat::identity(2, 2);
         assert_eq!(lyap(&a, &q).unwrap_err(), LinalgError::LyapunovSingular);
+    }
+
+    /// A Hurwitz `A` at n >= SIGN_MIN_N goes through the sign function; the scalar-diagonal
+    /// closed form `X = Q / (2 a)` for `A = -a I` plus a rotation checks it independently.
+    #[test]
+    fn sign_function_path_matches_closed_form() {
+        let n = SIGN_MIN_N + 4;
+        // A = -I + S with S skew: A X + X A' = -2X for X = I (S X + X S' = 0), so Q = 2I gives X = I.
+        let s = Mat::from_fn(n, n, |i, j| ((i as f64) - (j as f64)) * 0.01);
+        let a = -Mat::identity(n, n) + s;
+        let q = Mat::identity(n, n) * 2.0;
+        let solver = LyapunovSolver::new(&a).unwrap();
+        assert_eq!(solver.method(), LyapunovMethod::SignFunction);
+        let sol = solver.solve(&q).unwrap();
+        assert_eq!(sol.method, LyapunovMethod::SignFunction);
+        assert!((&sol.x - Mat::identity(n, n)).norm() < 1e-12);
+        assert!(sol.residual < 1e-14, "{}", sol.residual);
+    }
+
+    /// A non-Hurwitz `A` at large n falls back to Bartels–Stewart.
+    #[test]
+    fn large_non_hurwitz_uses_schur() {
+        let n = SIGN_MIN_N + 4;
+        let a = Mat::from_fn(n, n, |i, j| {
+            if i == j {
+                if i % 3 == 0 { 1.0 } else { -2.0 }
+            } else if j == i + 1 {
+                0.5
+            } else {
+                0.0
+            }
+        });
+        let q = Mat::identity(n, n);
+        let solver = LyapunovSolver::new(&a).unwrap();
+        assert_eq!(solver.method(), LyapunovMethod::BartelsStewart);
+        let sol = solver.solve(&q).unwrap();
+        assert!(sol.residual < 1e-14, "{}", sol.residual);
     }
 }

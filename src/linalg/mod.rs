@@ -15,9 +15,9 @@ pub mod riccati;
 
 pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows};
 pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
-pub use lyapunov::{Lyapunov, lyap, lyap_adjoint};
+pub use lyapunov::{Lyapunov, LyapunovSolver, lyap, lyap_adjoint};
 pub use psd::{min_sym_eigenvalue, sym_sqrt};
-pub use riccati::{Care, care};
+pub use riccati::{Care, CareSettings, care, care_warm, care_with};
 
 /// Errors of the linear-algebra layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

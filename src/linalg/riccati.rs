@@ -1,19 +1,37 @@
-//! Continuous algebraic Riccati equation `A'X + XA - X B R^-1 B' X + Q = 0`, stabilizing solution.
+//! Continuous algebraic Riccati equation `A'X + XA - X G X + Q = 0` (`G = B R^-1 B'`), stabilizing
+//! solution (the paper's ARE for `P*`, eq. (9)).
 //!
-//! Method: the matrix sign function of the Hamiltonian `H = [A, -G; -Q, -A']`
-//! (`G = B R^-1 B'`), by the scaled Newton iteration `Z <- (Z/c + c Z^-1)/2`, gives the stable
-//! invariant subspace without eigenvalue reordering (which `nalgebra` cannot do, so Laub's Schur
-//! method would need a hand-written reordering). `X` is then the least-squares solution of
-//! `[S12; S22 + I] X = -[S11 + I; S21]`, and Newton–Kleinman steps (one Lyapunov solve each)
-//! refine it to full accuracy. The iteration is all matrix inversions and products, which run
-//! at BLAS-3 speed on large problems (see [`super::dense::inverse`]).
+//! Method, and why:
+//! 1. **Scaling.** `X = s Y` with `s = sqrt(||Q|| / ||G||)`: `Y` solves the CARE with `sG`, `Q/s`,
+//!    whose Hamiltonian has balanced off-diagonal blocks (CAREX 2.6 has `||Q|| ||G||^-1 ~ 1e12`).
+//!    The scaled residual below is invariant under this scaling.
+//! 2. **Matrix sign function** of the Hamiltonian `H = [A, -G; -Q, -A']` by the Newton iteration
+//!    `Z <- (c Z + (c Z)^-1) / 2` with determinant scaling `c = |det Z|^(-1/2n)` (Byers 1987;
+//!    `log|det Z|` comes free from the LU factors). It yields the stable invariant subspace
+//!    without eigenvalue reordering (which neither `nalgebra` nor `faer` offers, so Laub's Schur
+//!    method is out of reach) and it is all LU inverses, which `faer` runs blocked and in
+//!    parallel. Each iterate is projected back onto the Hamiltonian matrices (`J Z` symmetric),
+//!    as exact arithmetic would keep it. The iteration fails to converge exactly when `H` has
+//!    eigenvalues on the imaginary axis, i.e. when no stabilizing solution exists.
+//! 3. **Subspace to X**: the least-squares solution of `[S12; S22 + I] X = -[S11 + I; S21]` (QR),
+//!    symmetrised.
+//! 4. **Newton–Kleinman refinement with exact line search** (Benner & Byers 1998): the Newton
+//!    correction `N` solves `(A - GX)'N + N(A - GX) + Res(X) = 0` (one Lyapunov solve); the step
+//!    `X + tN` minimises `||Res(X + tN)||_F = ||(1 - t) Res(X) - t^2 N G N||_F` over `t in [0, 2]`,
+//!    which keeps the iteration convergent where plain Newton overshoots (poorly conditioned
+//!    problems, and [`care_warm`] from a far-away stabilizing guess).
+//! 5. **Certification**: a result is returned only if `A - GX` is Hurwitz and the scaled residual
+//!    is below [`CareSettings::residual_tolerance`]; otherwise a typed error.
 //!
-//! Evidence: the scaled residual
-//! `||Res||_F / (||A'X||_F + ||XA||_F + ||XGX||_F + ||Q||_F)`, which stays meaningful for badly
-//! scaled problems (CAREX 2.6), and the closed-loop spectrum `A - G X`, which must be Hurwitz.
+//! The scaled residual `||Res||_F / (||A'X||_F + ||XA||_F + ||XGX||_F + ||Q||_F)` stays meaningful
+//! for badly scaled problems (the plain `||Res|| / ||X||` does not, CAREX 2.6).
 
-use super::{LinalgError, check_finite, check_square, inverse, lyap_adjoint, symmetrize};
+use super::dense::{from_faer, matmul};
+use super::lyapunov::LyapunovSolver;
+use super::{LinalgError, check_finite, check_square, symmetrize};
 use crate::Mat;
+use faer::linalg::solvers::{DenseSolveCore, SolveLstsqCore};
+use std::time::Instant;
 
 /// A stabilizing CARE solution with its evidence.
 #[derive(Debug, Clone)]
@@ -26,10 +44,14 @@ pub struct Care {
     pub residual: f64,
     /// Largest real part of the eigenvalues of `A - B gain` (negative: stabilizing).
     pub max_real_closed_loop: f64,
-    /// Sign-function iterations used.
+    /// Sign-function iterations used (0 for [`care_warm`]).
     pub sign_iterations: usize,
-    /// Newton–Kleinman refinement steps used.
+    /// Newton–Kleinman steps used.
     pub newton_steps: usize,
+    /// The scalar `s` of the scaling `X = s Y` (1 when scaling is off).
+    pub scaling: f64,
+    /// Wall-clock seconds spent.
+    pub seconds: f64,
 }
 
 /// Settings of the CARE solver.
@@ -37,18 +59,25 @@ pub struct Care {
 pub struct CareSettings {
     /// Maximum sign-function iterations.
     pub max_sign_iterations: usize,
-    /// Maximum Newton–Kleinman refinement steps.
+    /// Maximum Newton–Kleinman steps (refinement after the sign function; the whole iteration in
+    /// [`care_warm`]).
     pub max_newton_steps: usize,
-    /// Accept the solution when the scaled residual is below this.
+    /// Accept the solution only when the scaled residual is below this.
     pub residual_tolerance: f64,
+    /// Stop refining once the scaled residual is below this (rounding level).
+    pub target_residual: f64,
+    /// Scale `X = s Y` to balance the Hamiltonian (module docs, step 1).
+    pub scale: bool,
 }
 
 impl Default for CareSettings {
     fn default() -> Self {
         Self {
             max_sign_iterations: 100,
-            max_newton_steps: 8,
+            max_newton_steps: 40,
             residual_tolerance: 1e-10,
+            target_residual: 1e-14,
+            scale: true,
         }
     }
 }
@@ -61,25 +90,92 @@ pub fn care(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Care, LinalgError> {
     care_with(a, b, q, r, &CareSettings::default())
 }
 
-/// `G = B R^-1 B'` with `R` factored by Cholesky.
+/// `G = B R^-1 B'`, formed as `F F'` with `F = B L^-T`, `L L' = R` (Cholesky): exactly symmetric
+/// and positive semidefinite.
 pub fn riccati_g(b: &Mat, r: &Mat) -> Result<Mat, LinalgError> {
-    let chol = nalgebra::Cholesky::new(symmetrize(r)).ok_or(LinalgError::NotPositive {
+    let f = g_factor(b, r)?;
+    Ok(symmetrize(&matmul(&f, &f.transpose())))
+}
+
+fn cholesky(r: &Mat) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, LinalgError> {
+    nalgebra::Cholesky::new(symmetrize(r)).ok_or(LinalgError::NotPositive {
         what: "R",
         kind: "",
         min_eig: super::min_sym_eigenvalue(r),
-    })?;
-    let rinv_bt = chol.solve(&b.transpose());
-    Ok(symmetrize(&(b * rinv_bt)))
+    })
 }
 
-/// Scaled CARE residual for a candidate `X`.
+/// Residual matrix `A'X + XA - XGX + Q` and the scaled residual (module docs), with `G = F F'`.
+///
+/// `XGX` is evaluated as `(XF)(XF)'`: with a nearly singular `R` (CAREX 2.2) the explicit
+/// `G = B R^-1 B'` is huge and nearly rank deficient, and `X G X` formed from it cancels
+/// catastrophically (a residual floor ~1e-9 there, against ~1e-13 in factored form).
+fn residual_parts(a: &Mat, f: &Mat, q: &Mat, x: &Mat) -> (Mat, f64) {
+    let xa = matmul(x, a);
+    let z = matmul(x, f);
+    let xgx = matmul(&z, &z.transpose());
+    let res = symmetrize(&(&xa + xa.transpose() - &xgx + q));
+    let scale = 2.0 * xa.norm() + xgx.norm() + q.norm();
+    let rel = if scale == 0.0 {
+        0.0
+    } else {
+        res.norm() / scale
+    };
+    (res, rel)
+}
+
+/// `G = F F'` with `F = B L^-T`, `L L' = R` (Cholesky).
+fn g_factor(b: &Mat, r: &Mat) -> Result<Mat, LinalgError> {
+    let chol = cholesky(r)?;
+    let lt_inv_bt = chol
+        .l()
+        .solve_lower_triangular(&b.transpose())
+        .ok_or(LinalgError::Singular { what: "R" })?;
+    Ok(lt_inv_bt.transpose())
+}
+
+/// Scaled CARE residual for a candidate symmetric `X` with an explicit `G` (module docs).
 pub fn care_residual(a: &Mat, g: &Mat, q: &Mat, x: &Mat) -> f64 {
-    let atx = a.transpose() * x;
-    let xa = x * a;
-    let xgx = x * g * x;
-    let res = &atx + &xa - &xgx + q;
-    let scale = atx.norm() + xa.norm() + xgx.norm() + q.norm();
-    if scale == 0.0 { 0.0 } else { res.norm() / scale }
+    let x = symmetrize(x);
+    let xa = matmul(&x, a);
+    let xgx = matmul(&matmul(&x, g), &x);
+    let res = &xa + xa.transpose() - &xgx + q;
+    let scale = 2.0 * xa.norm() + xgx.norm() + q.norm();
+    if scale == 0.0 {
+        0.0
+    } else {
+        res.norm() / scale
+    }
+}
+
+/// Validated inputs: `G = F F'`, its factor `F`, symmetrised `Q`.
+struct Problem {
+    g: Mat,
+    f: Mat,
+    q: Mat,
+}
+
+fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Problem, LinalgError> {
+    let n = a.nrows();
+    check_square(a, n, "A")?;
+    if b.nrows() != n {
+        return Err(LinalgError::Dimension {
+            what: "B",
+            expected: format!("{n} rows"),
+            got: format!("{} rows", b.nrows()),
+        });
+    }
+    check_square(q, n, "Q")?;
+    check_square(r, b.ncols(), "R")?;
+    for (mat, what) in [(a, "A"), (b, "B"), (q, "Q"), (r, "R")] {
+        check_finite(mat, what)?;
+    }
+    let f = g_factor(b, r)?;
+    Ok(Problem {
+        g: symmetrize(&matmul(&f, &f.transpose())),
+        f,
+        q: symmetrize(q),
+    })
 }
 
 /// Solve the CARE with explicit settings.
@@ -90,139 +186,99 @@ pub fn care_with(
     r: &Mat,
     settings: &CareSettings,
 ) -> Result<Care, LinalgError> {
+    let start = Instant::now();
+    let Problem { g, f, q } = validate(a, b, q, r)?;
     let n = a.nrows();
-    check_square(a, n, "A")?;
-    if b.nrows() != n {
-        return Err(LinalgError::Dimension {
-            what: "B",
-            expected: format!("{n} rows"),
-            got: format!("{} rows", b.nrows()),
-        });
-    }
-    let m = b.ncols();
-    check_square(q, n, "Q")?;
-    check_square(r, m, "R")?;
-    for (mat, what) in [(a, "A"), (b, "B"), (q, "Q"), (r, "R")] {
-        check_finite(mat, what)?;
-    }
-    let g = riccati_g(b, r)?;
-    let q = symmetrize(q);
     if n == 0 {
         return Ok(Care {
             x: Mat::zeros(0, 0),
-            gain: Mat::zeros(m, 0),
+            gain: Mat::zeros(b.ncols(), 0),
             residual: 0.0,
             max_real_closed_loop: f64::NEG_INFINITY,
             sign_iterations: 0,
             newton_steps: 0,
+            scaling: 1.0,
+            seconds: 0.0,
         });
     }
+    let (gn, qn) = (g.norm(), q.norm());
+    let s = if settings.scale && gn > 0.0 && qn > 0.0 {
+        (qn / gn).sqrt()
+    } else {
+        1.0
+    };
+    let (gs, fs, qs) = (&g * s, &f * s.sqrt(), &q / s);
+    let (sign, sign_iterations) = hamiltonian_sign(a, &gs, &qs, settings.max_sign_iterations)?;
+    let y = graph_solution(&sign, n)?;
+    let (y, newton_steps) = newton_refine(a, &fs, &qs, y, settings, false)?;
+    finish(
+        a,
+        b,
+        r,
+        &f,
+        &q,
+        y * s,
+        s,
+        sign_iterations,
+        newton_steps,
+        settings,
+        start,
+    )
+}
 
-    // --- sign function of the Hamiltonian ---
-    let mut h = Mat::zeros(2 * n, 2 * n);
-    h.view_mut((0, 0), (n, n)).copy_from(a);
-    h.view_mut((0, n), (n, n)).copy_from(&(-&g));
-    h.view_mut((n, 0), (n, n)).copy_from(&(-&q));
-    h.view_mut((n, n), (n, n)).copy_from(&(-a.transpose()));
-    let mut z = h;
-    let mut iterations = 0;
-    let mut converged = false;
-    let mut scale = true;
-    for k in 0..settings.max_sign_iterations {
-        iterations = k + 1;
-        let zi = inverse(&z).ok_or_else(|| LinalgError::NoStabilizingSolution {
-            reason: "the Hamiltonian is singular (an eigenvalue at 0: (A, B) not stabilizable \
-                     or (A, Q) has an unobservable mode on the imaginary axis)"
-                .into(),
-        })?;
-        let c = if scale {
-            (zi.norm() / z.norm()).sqrt()
-        } else {
-            1.0
-        };
-        let znew = (&z * c + &zi * (1.0 / c)) * 0.5;
-        let change = (&znew - &z).norm() / znew.norm();
-        z = znew;
-        if change < 1e-2 {
-            scale = false;
-        }
-        if change < 1e-13 * (2 * n) as f64 {
-            converged = true;
-            break;
-        }
-    }
-    // A sign matrix squares to the identity: test it rather than trusting the step size.
-    let z2 = &z * &z;
-    let sign_defect = (&z2 - Mat::identity(2 * n, 2 * n)).norm() / (2.0 * n as f64).sqrt();
-    if !(converged || sign_defect < 1e-6) || !super::is_finite(&z) {
+/// Solve the CARE by Newton–Kleinman with exact line search from a stabilizing guess `x0`
+/// (`A - G x0` Hurwitz), with default settings.
+///
+/// For continuation in a parameter: when `x0` is the solution of a nearby problem this costs a
+/// few Lyapunov solves instead of a sign-function iteration on the `2n x 2n` Hamiltonian.
+/// Fails with [`LinalgError::NoStabilizingSolution`] if `x0` is not stabilizing and
+/// [`LinalgError::NotConverged`] if the residual target is not reached.
+pub fn care_warm(a: &Mat, b: &Mat, q: &Mat, r: &Mat, x0: &Mat) -> Result<Care, LinalgError> {
+    care_warm_with(a, b, q, r, x0, &CareSettings::default())
+}
+
+/// [`care_warm`] with explicit settings.
+pub fn care_warm_with(
+    a: &Mat,
+    b: &Mat,
+    q: &Mat,
+    r: &Mat,
+    x0: &Mat,
+    settings: &CareSettings,
+) -> Result<Care, LinalgError> {
+    let start = Instant::now();
+    let Problem { f, q, .. } = validate(a, b, q, r)?;
+    let n = a.nrows();
+    check_square(x0, n, "X0")?;
+    check_finite(x0, "X0")?;
+    let (x, newton_steps) = newton_refine(a, &f, &q, symmetrize(x0), settings, true)?;
+    finish(a, b, r, &f, &q, x, 1.0, 0, newton_steps, settings, start)
+}
+
+/// Certify a candidate (stabilizing, small residual) and assemble the result.
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    a: &Mat,
+    b: &Mat,
+    r: &Mat,
+    f: &Mat,
+    q: &Mat,
+    x: Mat,
+    scaling: f64,
+    sign_iterations: usize,
+    newton_steps: usize,
+    settings: &CareSettings,
+    start: Instant,
+) -> Result<Care, LinalgError> {
+    let x = symmetrize(&x);
+    if !super::is_finite(&x) {
         return Err(LinalgError::NoStabilizingSolution {
-            reason: format!(
-                "the Hamiltonian has eigenvalues on or near the imaginary axis (sign iteration \
-                 did not converge in {iterations} steps, ||S^2 - I|| = {sign_defect:.1e})"
-            ),
+            reason: "the computed solution is not finite".into(),
         });
     }
-
-    // --- X from the stable invariant subspace: [S12; S22 + I] X = -[S11 + I; S21] ---
-    let mut lhs = Mat::zeros(2 * n, n);
-    lhs.view_mut((0, 0), (n, n)).copy_from(&z.view((0, n), (n, n)));
-    lhs.view_mut((n, 0), (n, n))
-        .copy_from(&(z.view((n, n), (n, n)) + Mat::identity(n, n)));
-    let mut rhs = Mat::zeros(2 * n, n);
-    rhs.view_mut((0, 0), (n, n))
-        .copy_from(&(-(z.view((0, 0), (n, n)) + Mat::identity(n, n))));
-    rhs.view_mut((n, 0), (n, n)).copy_from(&(-z.view((n, 0), (n, n))));
-    let qr = lhs.qr();
-    let qt_rhs = qr.q().transpose() * rhs;
-    let rr = qr.r();
-    let rmax = (0..n).map(|i| rr[(i, i)].abs()).fold(0.0, f64::max);
-    let rmin = (0..n).map(|i| rr[(i, i)].abs()).fold(f64::INFINITY, f64::min);
-    if rmin <= 1e-13 * rmax {
-        return Err(LinalgError::NoStabilizingSolution {
-            reason: "the stable invariant subspace has no graph form (X would be unbounded: \
-                     (A, B) is not stabilizable)"
-                .into(),
-        });
-    }
-    let mut x = rr
-        .solve_upper_triangular(&qt_rhs)
-        .ok_or(LinalgError::NoStabilizingSolution {
-            reason: "singular subspace basis".into(),
-        })?;
-    x = symmetrize(&x);
-
-    // --- Newton–Kleinman refinement ---
-    let mut residual = care_residual(a, &g, &q, &x);
-    let mut newton_steps = 0;
-    for _ in 0..settings.max_newton_steps {
-        if residual < 1e-15 {
-            break;
-        }
-        let ac = a - &g * &x;
-        if super::max_real_eigenvalue(&ac) >= 0.0 {
-            break;
-        }
-        let rhs = &q + &x * &g * &x;
-        let Ok(step) = lyap_adjoint(&ac, &rhs) else {
-            break;
-        };
-        let xn = symmetrize(&step.x);
-        let rn = care_residual(a, &g, &q, &xn);
-        if !(rn < residual) {
-            break;
-        }
-        newton_steps += 1;
-        let gain_ratio = rn / residual;
-        x = xn;
-        residual = rn;
-        if gain_ratio > 0.5 {
-            break;
-        }
-    }
-
-    let ac = a - &g * &x;
-    let max_real = super::max_real_eigenvalue(&ac);
-    if !(max_real < 0.0) {
+    let (_, residual) = residual_parts(a, f, q, &x);
+    let max_real = super::max_real_eigenvalue(&closed_loop(a, f, &x));
+    if max_real.is_nan() || max_real >= 0.0 {
         return Err(LinalgError::NoStabilizingSolution {
             reason: format!(
                 "the computed solution leaves the closed loop with an eigenvalue of real part \
@@ -230,25 +286,262 @@ pub fn care_with(
             ),
         });
     }
-    if !(residual <= settings.residual_tolerance.max(1e-8)) {
+    if residual.is_nan() || residual > settings.residual_tolerance {
         return Err(LinalgError::NoStabilizingSolution {
-            reason: format!("the best solution has scaled residual {residual:.1e}"),
+            reason: format!(
+                "the best solution has scaled residual {residual:.1e} > {:.1e} (the equation is \
+                 too ill-conditioned for double precision)",
+                settings.residual_tolerance
+            ),
         });
     }
-    let chol = nalgebra::Cholesky::new(symmetrize(r)).ok_or(LinalgError::NotPositive {
-        what: "R",
-        kind: "",
-        min_eig: super::min_sym_eigenvalue(r),
-    })?;
-    let gain = chol.solve(&(b.transpose() * &x));
+    let gain = cholesky(r)?.solve(&b.transpose()) * &x;
     Ok(Care {
         x,
         gain,
         residual,
         max_real_closed_loop: max_real,
-        sign_iterations: iterations,
+        sign_iterations,
         newton_steps,
+        scaling,
+        seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// `A - G X = A - F (X F)'`.
+fn closed_loop(a: &Mat, f: &Mat, x: &Mat) -> Mat {
+    a - matmul(f, &matmul(x, f).transpose())
+}
+
+/// Project a `2n x 2n` matrix onto the Hamiltonian matrices `[E, F; G, -E']`, `F = F'`, `G = G'`.
+fn project_hamiltonian(z: &mut faer::Mat<f64>, n: usize) {
+    for j in 0..n {
+        for i in 0..n {
+            let e = 0.5 * (z[(i, j)] - z[(n + j, n + i)]);
+            z[(i, j)] = e;
+            z[(n + j, n + i)] = -e;
+        }
+        for i in 0..j {
+            let f = 0.5 * (z[(i, n + j)] + z[(j, n + i)]);
+            z[(i, n + j)] = f;
+            z[(j, n + i)] = f;
+            let h = 0.5 * (z[(n + i, j)] + z[(n + j, i)]);
+            z[(n + i, j)] = h;
+            z[(n + j, i)] = h;
+        }
+    }
+}
+
+/// Sign of the Hamiltonian `[A, -G; -Q, -A']` by the determinant-scaled Newton iteration.
+fn hamiltonian_sign(
+    a: &Mat,
+    g: &Mat,
+    q: &Mat,
+    max_iterations: usize,
+) -> Result<(faer::Mat<f64>, usize), LinalgError> {
+    let n = a.nrows();
+    let nn = 2 * n;
+    let mut z = faer::Mat::<f64>::from_fn(nn, nn, |i, j| match (i < n, j < n) {
+        (true, true) => a[(i, j)],
+        (true, false) => -g[(i, j - n)],
+        (false, true) => -q[(i - n, j)],
+        (false, false) => -a[(j - n, i - n)],
+    });
+    let singular = || LinalgError::NoStabilizingSolution {
+        reason: "the Hamiltonian is singular (an eigenvalue at 0: (A, B) not stabilizable or \
+                 (A, Q) has an unobservable mode on the imaginary axis)"
+            .into(),
+    };
+    let mut scale = true;
+    let mut prev_change = f64::INFINITY;
+    let mut change = f64::INFINITY;
+    let mut last = false;
+    let mut converged = false;
+    let mut iterations = 0;
+    for k in 1..=max_iterations {
+        iterations = k;
+        let lu = z.partial_piv_lu();
+        let u = lu.U();
+        let mut logdet = 0.0;
+        for i in 0..nn {
+            let d = u[(i, i)].abs();
+            if !(d > 0.0 && d.is_finite()) {
+                return Err(singular());
+            }
+            logdet += d.ln();
+        }
+        let c = if scale {
+            (-logdet / nn as f64).exp()
+        } else {
+            1.0
+        };
+        if !(c.is_finite() && c > 0.0) {
+            return Err(singular());
+        }
+        let inv = lu.inverse();
+        let mut next = faer::Scale(0.5 * c) * &z + faer::Scale(0.5 / c) * &inv;
+        project_hamiltonian(&mut next, n);
+        let norm = next.norm_l2();
+        if !norm.is_finite() {
+            return Err(singular());
+        }
+        change = (&next - &z).norm_l2() / norm;
+        z = next;
+        if change < 1e-2 {
+            scale = false;
+        }
+        if last || change <= 1e-15 {
+            converged = true;
+            break;
+        }
+        // Quadratic convergence: below 1e-8 the next step reaches rounding level; stagnation of
+        // a small change is the rounding floor.
+        if change < 1e-8 || (prev_change < 1e-4 && change > 0.5 * prev_change) {
+            last = true;
+        }
+        prev_change = change;
+    }
+    if !converged || change > 1e-6 {
+        return Err(LinalgError::NoStabilizingSolution {
+            reason: format!(
+                "the Hamiltonian has eigenvalues on or near the imaginary axis (sign iteration \
+                 did not converge in {iterations} steps, last relative change {change:.1e})"
+            ),
+        });
+    }
+    Ok((z, iterations))
+}
+
+/// `X` from the sign matrix: least-squares solution of `[S12; S22 + I] X = -[S11 + I; S21]`.
+fn graph_solution(s: &faer::Mat<f64>, n: usize) -> Result<Mat, LinalgError> {
+    let nn = 2 * n;
+    let lhs = faer::Mat::<f64>::from_fn(nn, n, |i, j| {
+        s[(i, n + j)] + if i == n + j { 1.0 } else { 0.0 }
+    });
+    let mut rhs =
+        faer::Mat::<f64>::from_fn(nn, n, |i, j| -(s[(i, j)] + if i == j { 1.0 } else { 0.0 }));
+    let qr = lhs.qr();
+    let r = qr.R();
+    let (mut rmax, mut rmin) = (0.0f64, f64::INFINITY);
+    for i in 0..n {
+        rmax = rmax.max(r[(i, i)].abs());
+        rmin = rmin.min(r[(i, i)].abs());
+    }
+    if rmin.is_nan() || rmin <= 1e-13 * rmax {
+        return Err(LinalgError::NoStabilizingSolution {
+            reason: "the stable invariant subspace has no graph form (X would be unbounded: \
+                     (A, B) is not stabilizable)"
+                .into(),
+        });
+    }
+    qr.solve_lstsq_in_place_with_conj(faer::Conj::No, rhs.as_mut());
+    let x = from_faer(rhs.as_ref().subrows(0, n));
+    Ok(symmetrize(&x))
+}
+
+/// Minimiser over `t in [0, 2]` of `f(t) = ||(1 - t) R - t^2 V||_F^2`
+/// `= alpha (1-t)^2 - 2 beta (1-t) t^2 + gamma t^4` (Benner & Byers 1998).
+fn exact_line_search(alpha: f64, beta: f64, gamma: f64) -> f64 {
+    let f = |t: f64| alpha * (1.0 - t).powi(2) - 2.0 * beta * (1.0 - t) * t * t + gamma * t.powi(4);
+    let df = |t: f64| {
+        -2.0 * alpha * (1.0 - t) - 2.0 * beta * (2.0 * t - 3.0 * t * t) + 4.0 * gamma * t.powi(3)
+    };
+    // f' is a cubic: bracket its sign changes on a grid, bisect, keep the best critical point.
+    let mut best = (1.0, f(1.0));
+    if f(2.0) < best.1 {
+        best = (2.0, f(2.0));
+    }
+    const STEPS: usize = 64;
+    let mut t0 = 0.0;
+    let mut d0 = df(t0);
+    for k in 1..=STEPS {
+        let t1 = 2.0 * k as f64 / STEPS as f64;
+        let d1 = df(t1);
+        if d0 < 0.0 && d1 >= 0.0 {
+            let (mut lo, mut hi) = (t0, t1);
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if df(mid) < 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            let t = 0.5 * (lo + hi);
+            if f(t) < best.1 {
+                best = (t, f(t));
+            }
+        }
+        (t0, d0) = (t1, d1);
+    }
+    best.0
+}
+
+/// Newton–Kleinman steps with exact line search from `x` (module docs, step 4).
+///
+/// `cold`: `x` comes from the caller, so it must be stabilizing and the target must be reached;
+/// otherwise this is refinement of the sign-function solution and stops when progress stalls.
+fn newton_refine(
+    a: &Mat,
+    f: &Mat,
+    q: &Mat,
+    mut x: Mat,
+    settings: &CareSettings,
+    warm: bool,
+) -> Result<(Mat, usize), LinalgError> {
+    let (mut res, mut residual) = residual_parts(a, f, q, &x);
+    let mut steps = 0;
+    for k in 0..settings.max_newton_steps {
+        if residual.is_nan() || residual <= settings.target_residual {
+            break;
+        }
+        let ac = closed_loop(a, f, &x);
+        let solver = match LyapunovSolver::adjoint(&ac) {
+            Ok(s) => s,
+            Err(e) if warm && k == 0 => return Err(e),
+            Err(_) => break,
+        };
+        if !solver.is_hurwitz() {
+            if warm && k == 0 {
+                return Err(LinalgError::NoStabilizingSolution {
+                    reason: "the initial guess X0 is not stabilizing (A - G X0 is not Hurwitz)"
+                        .into(),
+                });
+            }
+            break;
+        }
+        let Ok(step) = solver.solve(&res) else {
+            break;
+        };
+        let nk = symmetrize(&step.x);
+        let nf = matmul(&nk, f);
+        let v = matmul(&nf, &nf.transpose());
+        let alpha = res.norm_squared();
+        let beta = res.dot(&v);
+        let gamma = v.norm_squared();
+        let t = exact_line_search(alpha, beta, gamma);
+        let xn = &x + &nk * t;
+        let (rn_mat, rn) = residual_parts(a, f, q, &xn);
+        if rn.is_nan() || rn >= residual {
+            break;
+        }
+        let ratio = rn / residual;
+        x = xn;
+        res = rn_mat;
+        residual = rn;
+        steps += 1;
+        // Refinement of an already accurate solution: stop when Newton no longer gains much.
+        if !warm && ratio > 0.5 {
+            break;
+        }
+    }
+    if warm && (residual.is_nan() || residual > settings.residual_tolerance) {
+        return Err(LinalgError::NotConverged {
+            what: "Newton-Kleinman iteration (care_warm)",
+            iterations: steps,
+        });
+    }
+    Ok((x, steps))
 }
 
 #[cfg(test)]
@@ -272,7 +565,13 @@ mod tests {
 
     #[test]
     fn scalar_lqr() {
-        let s = care(&dmatrix![0.0], &dmatrix![1.0], &dmatrix![10.0], &dmatrix![2.0]).unwrap();
+        let s = care(
+            &dmatrix![0.0],
+            &dmatrix![1.0],
+            &dmatrix![10.0],
+            &dmatrix![2.0],
+        )
+        .unwrap();
         assert!((s.x[(0, 0)] - 20f64.sqrt()).abs() < 1e-12);
     }
 
@@ -286,5 +585,50 @@ mod tests {
         )
         .unwrap();
         assert!((s.x - dmatrix![2.0, 1.0; 1.0, 2.0]).norm() < 1e-12);
+    }
+
+    /// Scalar CARE `2ax - x^2 g + q = 0`: closed form `x = (a + sqrt(a^2 + gq)) / g`.
+    #[test]
+    fn warm_start_from_far_guess() {
+        let (a, g, q) = (1.0f64, 1.0, 1.0);
+        let exact = (a + (a * a + g * q).sqrt()) / g;
+        // x0 = 100 is stabilizing (a - g x0 < 0) but far: plain Newton's first step halves it.
+        let s = care_warm(
+            &dmatrix![a],
+            &dmatrix![1.0],
+            &dmatrix![q],
+            &dmatrix![1.0],
+            &dmatrix![100.0],
+        )
+        .unwrap();
+        assert!((s.x[(0, 0)] - exact).abs() < 1e-12, "{}", s.x);
+        assert_eq!(s.sign_iterations, 0);
+        // x0 = 0.5 leaves a - g x0 > 0: refused.
+        let e = care_warm(
+            &dmatrix![a],
+            &dmatrix![1.0],
+            &dmatrix![q],
+            &dmatrix![1.0],
+            &dmatrix![0.5],
+        )
+        .unwrap_err();
+        assert!(
+            matches!(e, LinalgError::NoStabilizingSolution { .. }),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn line_search_minimises_the_quartic() {
+        // R = 1, V = 0: f = (1 - t)^2, minimum at t = 1.
+        assert!((exact_line_search(1.0, 0.0, 0.0) - 1.0).abs() < 1e-12);
+        // Brute force on a grid for a case with V != 0.
+        let (al, be, ga) = (1.0, 3.0, 4.0);
+        let f = |t: f64| al * (1.0 - t).powi(2) - 2.0 * be * (1.0 - t) * t * t + ga * t.powi(4);
+        let t = exact_line_search(al, be, ga);
+        let grid_min = (0..=20000)
+            .map(|k| f(2.0 * k as f64 / 20000.0))
+            .fold(f64::INFINITY, f64::min);
+        assert!(f(t) <= grid_min + 1e-12);
     }
 }
