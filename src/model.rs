@@ -155,7 +155,7 @@ pub enum ModelError {
         message: String,
     },
     /// A key that the format does not define.
-    #[error("{file}: {key}: unknown key (allowed here: {allowed})")]
+    #[error("{file}: {key}: unknown key (allowed here: {allowed}){hint}")]
     UnknownKey {
         /// File name.
         file: String,
@@ -163,6 +163,8 @@ pub enum ModelError {
         key: String,
         /// The keys allowed in that table.
         allowed: String,
+        /// Extra advice, e.g. the table where the key belongs (may be empty).
+        hint: String,
     },
     /// A required key is absent.
     #[error("{file}: {key}: missing required key{hint}")]
@@ -211,7 +213,10 @@ pub enum ModelError {
         found: String,
     },
     /// The rows of a matrix have different lengths.
-    #[error("{file}: {key}: ragged matrix: row {row} has {len} entries but row 1 has {expected}")]
+    #[error(
+        "{file}: {key}: ragged matrix: row {row} has {len} {} but row 1 has {expected}",
+        if *len == 1 { "entry" } else { "entries" }
+    )]
     Ragged {
         /// File name.
         file: String,
@@ -474,18 +479,7 @@ impl Problem {
                 message: one_line(e.message()),
             }
         })?;
-        p.check_keys(
-            &table,
-            "",
-            &[
-                "name",
-                "plant",
-                "adversary",
-                "weights",
-                "design",
-                "simulation",
-            ],
-        )?;
+        p.check_keys(&table, "")?;
         let name = match table.get("name") {
             None => None,
             Some(Value::String(s)) => Some(s.clone()),
@@ -493,7 +487,7 @@ impl Problem {
         };
 
         let plant = p.required_table(&table, "plant")?;
-        p.check_keys(plant, "plant", &["A", "B"])?;
+        p.check_keys(plant, "plant")?;
         let a = p.matrix(p.required(plant, "plant", "A", "")?, "plant.A")?;
         let b = p.matrix(p.required(plant, "plant", "B", "")?, "plant.B")?;
         // A's and B's shape fix n and m, which the weights and `states` need.
@@ -505,7 +499,7 @@ impl Problem {
         let m = b.ncols();
 
         let adversary = p.required_table(&table, "adversary")?;
-        p.check_keys(adversary, "adversary", &["C", "states"])?;
+        p.check_keys(adversary, "adversary")?;
         let c = match (adversary.get("C"), adversary.get("states")) {
             (Some(_), Some(_)) => {
                 return Err(ModelError::Conflict {
@@ -528,7 +522,7 @@ impl Problem {
         };
 
         let weights = p.required_table(&table, "weights")?;
-        p.check_keys(weights, "weights", &["Q", "R", "V"])?;
+        p.check_keys(weights, "weights")?;
         let q = p.weight(weights, "Q", n, "n", "states")?;
         let r = p.weight(weights, "R", m, "m", "inputs")?;
         let v = p.weight(weights, "V", n, "n", "states")?;
@@ -693,13 +687,19 @@ impl Parser<'_> {
         }
     }
 
-    fn check_keys(&self, t: &Table, prefix: &str, allowed: &[&str]) -> Result<(), ModelError> {
+    /// Reject keys of `t` (the table `prefix`) that [`TABLE_KEYS`] does not list.
+    fn check_keys(&self, t: &Table, prefix: &str) -> Result<(), ModelError> {
+        let allowed: &[&str] = TABLE_KEYS
+            .iter()
+            .find(|(name, _)| *name == prefix)
+            .map_or(&[], |(_, keys)| keys);
         for k in t.keys() {
             if !allowed.contains(&k.as_str()) {
                 return Err(ModelError::UnknownKey {
                     file: self.file.to_string(),
                     key: join(prefix, k),
                     allowed: allowed.join(", "),
+                    hint: unknown_key_hint(prefix, k, allowed),
                 });
             }
         }
@@ -928,11 +928,7 @@ impl Parser<'_> {
     }
 
     fn design(&self, t: &Table) -> Result<DesignDefaults, ModelError> {
-        self.check_keys(
-            t,
-            "design",
-            &["lambda", "epsilon", "delta", "max_iterations"],
-        )?;
+        self.check_keys(t, "design")?;
         let max_iterations = match self.integer(t, "design", "max_iterations")? {
             None => None,
             Some(i) if i >= 1 => Some(usize::try_from(i).unwrap_or(usize::MAX)),
@@ -953,7 +949,7 @@ impl Parser<'_> {
     }
 
     fn simulation(&self, t: &Table) -> Result<SimulationDefaults, ModelError> {
-        self.check_keys(t, "simulation", &["x0", "observer_poles", "t_end", "seed"])?;
+        self.check_keys(t, "simulation")?;
         let seed = match self.integer(t, "simulation", "seed")? {
             None => None,
             Some(i) => Some(u64::try_from(i).map_err(|_| ModelError::InvalidValue {
@@ -1153,8 +1149,7 @@ fn check_pd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
         ev.first().copied().unwrap_or(0.0),
         ev.last().copied().unwrap_or(0.0),
     );
-    // `!(min > ..)` also rejects NaN eigenvalues.
-    if !(min > PD_TOL * max) {
+    if min.is_nan() || min <= PD_TOL * max {
         return Err(ModelError::NotPd {
             file: file.to_string(),
             key: key.to_string(),
@@ -1281,6 +1276,43 @@ fn describe(v: &Value) -> String {
         Value::Array(_) => "a list".into(),
         Value::Table(_) => "a table".into(),
     }
+}
+
+/// The keys of every table of the format (`""` is the top level).
+const TABLE_KEYS: [(&str, &[&str]); 6] = [
+    (
+        "",
+        &[
+            "name",
+            "plant",
+            "adversary",
+            "weights",
+            "design",
+            "simulation",
+        ],
+    ),
+    ("plant", &["A", "B"]),
+    ("adversary", &["C", "states"]),
+    ("weights", &["Q", "R", "V"]),
+    ("design", &["lambda", "epsilon", "delta", "max_iterations"]),
+    ("simulation", &["x0", "observer_poles", "t_end", "seed"]),
+];
+
+/// Advice for an unknown key: a case slip, or the table where the key belongs.
+fn unknown_key_hint(prefix: &str, key: &str, allowed: &[&str]) -> String {
+    if let Some(k) = allowed.iter().find(|a| a.eq_ignore_ascii_case(key)) {
+        return format!("; did you mean `{k}`? (keys are case-sensitive)");
+    }
+    for (table, keys) in TABLE_KEYS {
+        if table != prefix && keys.contains(&key) {
+            return if table.is_empty() {
+                format!("; `{key}` belongs at the top level, before any [table]")
+            } else {
+                format!("; `{key}` belongs in the [{table}] table")
+            };
+        }
+    }
+    String::new()
 }
 
 fn join(prefix: &str, key: &str) -> String {
