@@ -15,10 +15,6 @@ use core::ffi::{c_char, c_int};
 use faer::linalg::matmul::triangular::{self as tri, BlockStructure};
 use faer::{Accum, Par};
 
-/// Problems with at most this many multiply-adds use plain loops; larger ones
-/// go to faer, whose dispatch overhead is then negligible.
-const SMALL_FLOPS: usize = 24 * 24 * 24;
-
 #[inline(always)]
 fn is_trans(t: u8) -> bool {
     matches!(t, b'N' | b'T' | b'C')
@@ -206,48 +202,18 @@ pub(crate) fn gemm_acc<T: Real>(
     c: &mut [T],
     ldc: usize,
 ) {
-    if m * n * k > SMALL_FLOPS {
-        let av = if nota {
-            mat_ref(a, m, k, lda)
-        } else {
-            mat_ref(a, k, m, lda).transpose()
-        };
-        let bv = if notb {
-            mat_ref(b, k, n, ldb)
-        } else {
-            mat_ref(b, n, k, ldb).transpose()
-        };
-        let cv = mat_mut(c, m, n, ldc);
-        faer::linalg::matmul::matmul(cv, Accum::Add, av, bv, alpha, Par::Seq);
-        return;
-    }
-    for j in 0..n {
-        let cj = &mut c[j * ldc..j * ldc + m];
-        match (nota, notb) {
-            (true, _) => {
-                for l in 0..k {
-                    let blj = if notb { b[l + j * ldb] } else { b[j + l * ldb] };
-                    axpy(alpha * blj, &a[l * lda..l * lda + m], cj);
-                }
-            }
-            (false, true) => {
-                let bj = &b[j * ldb..j * ldb + k];
-                for (i, ci) in cj.iter_mut().enumerate() {
-                    *ci += alpha * dot(&a[i * lda..i * lda + k], bj);
-                }
-            }
-            (false, false) => {
-                for (i, ci) in cj.iter_mut().enumerate() {
-                    let ai = &a[i * lda..i * lda + k];
-                    let mut s = T::ZERO;
-                    for (l, al) in ai.iter().enumerate() {
-                        s += *al * b[j + l * ldb];
-                    }
-                    *ci += alpha * s;
-                }
-            }
-        }
-    }
+    let av = if nota {
+        mat_ref(a, m, k, lda)
+    } else {
+        mat_ref(a, k, m, lda).transpose()
+    };
+    let bv = if notb {
+        mat_ref(b, k, n, ldb)
+    } else {
+        mat_ref(b, n, k, ldb).transpose()
+    };
+    let cv = mat_mut(c, m, n, ldc);
+    faer::linalg::matmul::matmul(cv, Accum::Add, av, bv, alpha, Par::Seq);
 }
 
 export! {
@@ -380,27 +346,15 @@ fn gemv_acc<T: Real>(
     x: &[T],
     y: &mut [T],
 ) {
-    if m * n > 64 * 64 {
-        let av = if notrans {
-            mat_ref(a, m, n, lda)
-        } else {
-            mat_ref(a, m, n, lda).transpose()
-        };
-        let xv = mat_ref(x, x.len(), 1, x.len().max(1));
-        let yl = y.len();
-        let yv = mat_mut(y, yl, 1, yl.max(1));
-        faer::linalg::matmul::matmul(yv, Accum::Add, av, xv, alpha, Par::Seq);
-        return;
-    }
-    if notrans {
-        for (j, xj) in x.iter().enumerate().take(n) {
-            axpy(alpha * *xj, &a[j * lda..j * lda + m], &mut y[..m]);
-        }
+    let av = if notrans {
+        mat_ref(a, m, n, lda)
     } else {
-        for (j, yj) in y.iter_mut().enumerate().take(n) {
-            *yj += alpha * dot(&a[j * lda..j * lda + m], &x[..m]);
-        }
-    }
+        mat_ref(a, m, n, lda).transpose()
+    };
+    let xv = mat_ref(x, x.len(), 1, x.len().max(1));
+    let yl = y.len();
+    let yv = mat_mut(y, yl, 1, yl.max(1));
+    faer::linalg::matmul::matmul(yv, Accum::Add, av, xv, alpha, Par::Seq);
 }
 
 export! {
@@ -515,70 +469,75 @@ unsafe fn symv<T: Real>(
 }
 
 /// `y += alpha * A * x`, `A` symmetric given by one triangle, contiguous
-/// vectors.
+/// vectors. Blocked: diagonal blocks with a fused loop, the off-diagonal
+/// panels (each used twice, as `A_IJ` and `A_IJ'`) with faer's matvec.
 fn symv_acc<T: Real>(upper: bool, n: usize, alpha: T, a: &[T], lda: usize, x: &[T], y: &mut [T]) {
-    if n > 96 {
-        // y += alpha * T x + alpha * S^T x, with T the stored triangle
-        // (with diagonal) and S the strict triangle.
-        let av = mat_ref(a, n, n, lda);
-        let xv = mat_ref(x, n, 1, n);
-        let (s1, s2) = if upper {
-            (
-                BlockStructure::TriangularUpper,
-                BlockStructure::StrictTriangularUpper,
-            )
-        } else {
-            (
-                BlockStructure::TriangularLower,
-                BlockStructure::StrictTriangularLower,
-            )
-        };
-        let mut yv = mat_mut(y, n, 1, n);
-        tri::matmul(
-            yv.as_mut(),
-            BlockStructure::Rectangular,
-            Accum::Add,
-            av,
-            s1,
-            xv,
-            BlockStructure::Rectangular,
-            alpha,
-            Par::Seq,
-        );
-        let s2t = match s2 {
-            BlockStructure::StrictTriangularUpper => BlockStructure::StrictTriangularLower,
-            _ => BlockStructure::StrictTriangularUpper,
-        };
-        tri::matmul(
-            yv,
-            BlockStructure::Rectangular,
-            Accum::Add,
-            av.transpose(),
-            s2t,
-            xv,
-            BlockStructure::Rectangular,
-            alpha,
-            Par::Seq,
-        );
-        return;
-    }
-    if upper {
-        for j in 0..n {
+    const NB: usize = 64;
+    let mut js = 0;
+    while js < n {
+        let je = (js + NB).min(n);
+        let w = je - js;
+        for j in js..je {
             let t1 = alpha * x[j];
-            let col = &a[j * lda..j * lda + j];
-            axpy(t1, col, &mut y[..j]);
-            let t2 = dot(col, &x[..j]);
+            let rows = if upper { js..j } else { j + 1..je };
+            let col = &a[j * lda + rows.start..j * lda + rows.end];
+            let t2 = axpy_dot(t1, col, &x[rows.clone()], &mut y[rows]);
             y[j] += t1 * a[j + j * lda] + alpha * t2;
         }
-    } else {
-        for j in 0..n {
-            let t1 = alpha * x[j];
-            let col = &a[j * lda + j + 1..j * lda + n];
-            axpy(t1, col, &mut y[j + 1..n]);
-            let t2 = dot(col, &x[j + 1..n]);
-            y[j] += t1 * a[j + j * lda] + alpha * t2;
+        // off-diagonal panel P (rows `pr` of columns js..je):
+        // y[pr] += alpha P x[js..je], y[js..je] += alpha P' x[pr]
+        let pr = if upper { 0..js } else { je..n };
+        if !pr.is_empty() {
+            let p = mat_ref(&a[js * lda + pr.start..], pr.len(), w, lda);
+            let (xs, xp) = (&x[js..je], &x[pr.clone()]);
+            let (yp, yd) = if upper {
+                let (y1, y2) = y.split_at_mut(js); // y[..js] | y[js..]
+                (y1, &mut y2[..w])
+            } else {
+                let (y1, y2) = y.split_at_mut(je); // y[..je] | y[je..]
+                (y2, &mut y1[js..])
+            };
+            matvec(yp, alpha, p, xs);
+            matvec(yd, alpha, p.transpose(), xp);
+        }
+        js = je;
+    }
+}
+
+/// `y += alpha * A x` with faer.
+fn matvec<T: Real>(y: &mut [T], alpha: T, a: faer::MatRef<'_, T>, x: &[T]) {
+    let (m, k) = (y.len(), x.len());
+    let yv = mat_mut(y, m, 1, m.max(1));
+    let xv = mat_ref(x, k, 1, k.max(1));
+    faer::linalg::matmul::matmul(yv, Accum::Add, a, xv, alpha, Par::Seq);
+}
+
+/// `y += t * col` and returns `col . x` in one pass.
+#[inline]
+fn axpy_dot<T: Real>(t: T, col: &[T], x: &[T], y: &mut [T]) -> T {
+    let n = col.len();
+    let (col, x, y) = (&col[..n], &x[..n], &mut y[..n]);
+    let mut acc = [T::ZERO; 4];
+    let split = n - n % 4;
+    let (c4, cr) = col.split_at(split);
+    let (x4, xr) = x.split_at(split);
+    let (y4, yr) = y.split_at_mut(split);
+    for ((c, xx), yy) in c4
+        .chunks_exact(4)
+        .zip(x4.chunks_exact(4))
+        .zip(y4.chunks_exact_mut(4))
+    {
+        for l in 0..4 {
+            yy[l] += t * c[l];
+            acc[l] += c[l] * xx[l];
         }
     }
+    let mut s = (acc[0] + acc[2]) + (acc[1] + acc[3]);
+    for ((c, xx), yy) in cr.iter().zip(xr).zip(yr.iter_mut()) {
+        *yy += t * *c;
+        s += *c * *xx;
+    }
+    s
 }
 
 export! {
@@ -672,47 +631,29 @@ unsafe fn syrk<T: Real>(
     }
     // SAFETY: A spans `la` elements and is only read.
     let a = unsafe { slice(a, la) };
-    if n * n * k / 2 > SMALL_FLOPS {
-        let av = if notrans {
-            mat_ref(a, n, k, lda)
-        } else {
-            mat_ref(a, k, n, lda).transpose()
-        };
-        let st = if upper {
-            BlockStructure::TriangularUpper
-        } else {
-            BlockStructure::TriangularLower
-        };
-        let rect = BlockStructure::Rectangular;
-        let cv = mat_mut(c, n, n, ldc);
-        tri::matmul(
-            cv,
-            st,
-            Accum::Add,
-            av,
-            rect,
-            av.transpose(),
-            rect,
-            alpha,
-            Par::Seq,
-        );
-        return;
-    }
-    for j in 0..n {
-        let rows = tri_rows(upper, j, n);
-        let cj = &mut c[j * ldc + rows.start..j * ldc + rows.end];
-        if notrans {
-            for l in 0..k {
-                let t1 = alpha * a[j + l * lda];
-                axpy(t1, &a[l * lda + rows.start..l * lda + rows.end], cj);
-            }
-        } else {
-            let aj = &a[j * lda..j * lda + k];
-            for (ci, i) in cj.iter_mut().zip(rows) {
-                *ci += alpha * dot(&a[i * lda..i * lda + k], aj);
-            }
-        }
-    }
+    let av = if notrans {
+        mat_ref(a, n, k, lda)
+    } else {
+        mat_ref(a, k, n, lda).transpose()
+    };
+    let st = if upper {
+        BlockStructure::TriangularUpper
+    } else {
+        BlockStructure::TriangularLower
+    };
+    let rect = BlockStructure::Rectangular;
+    let cv = mat_mut(c, n, n, ldc);
+    tri::matmul(
+        cv,
+        st,
+        Accum::Add,
+        av,
+        rect,
+        av.transpose(),
+        rect,
+        alpha,
+        Par::Seq,
+    );
 }
 
 export! {
@@ -808,65 +749,43 @@ unsafe fn syr2k<T: Real>(
     }
     // SAFETY: A and B span `la` / `lb` elements and are only read.
     let (a, b) = unsafe { (slice(a, la), slice(b, lb)) };
-    if n * n * k > SMALL_FLOPS {
-        let (av, bv) = if notrans {
-            (mat_ref(a, n, k, lda), mat_ref(b, n, k, ldb))
-        } else {
-            (
-                mat_ref(a, k, n, lda).transpose(),
-                mat_ref(b, k, n, ldb).transpose(),
-            )
-        };
-        let st = if upper {
-            BlockStructure::TriangularUpper
-        } else {
-            BlockStructure::TriangularLower
-        };
-        let rect = BlockStructure::Rectangular;
-        let mut cv = mat_mut(c, n, n, ldc);
-        tri::matmul(
-            cv.as_mut(),
-            st,
-            Accum::Add,
-            av,
-            rect,
-            bv.transpose(),
-            rect,
-            alpha,
-            Par::Seq,
-        );
-        tri::matmul(
-            cv,
-            st,
-            Accum::Add,
-            bv,
-            rect,
-            av.transpose(),
-            rect,
-            alpha,
-            Par::Seq,
-        );
-        return;
-    }
-    for j in 0..n {
-        let rows = tri_rows(upper, j, n);
-        let cj = &mut c[j * ldc + rows.start..j * ldc + rows.end];
-        if notrans {
-            for l in 0..k {
-                let t1 = alpha * b[j + l * ldb];
-                let t2 = alpha * a[j + l * lda];
-                axpy(t1, &a[l * lda + rows.start..l * lda + rows.end], cj);
-                axpy(t2, &b[l * ldb + rows.start..l * ldb + rows.end], cj);
-            }
-        } else {
-            let aj = &a[j * lda..j * lda + k];
-            let bj = &b[j * ldb..j * ldb + k];
-            for (ci, i) in cj.iter_mut().zip(rows) {
-                let s = dot(&a[i * lda..i * lda + k], bj) + dot(&b[i * ldb..i * ldb + k], aj);
-                *ci += alpha * s;
-            }
-        }
-    }
+    let (av, bv) = if notrans {
+        (mat_ref(a, n, k, lda), mat_ref(b, n, k, ldb))
+    } else {
+        (
+            mat_ref(a, k, n, lda).transpose(),
+            mat_ref(b, k, n, ldb).transpose(),
+        )
+    };
+    let st = if upper {
+        BlockStructure::TriangularUpper
+    } else {
+        BlockStructure::TriangularLower
+    };
+    let rect = BlockStructure::Rectangular;
+    let mut cv = mat_mut(c, n, n, ldc);
+    tri::matmul(
+        cv.as_mut(),
+        st,
+        Accum::Add,
+        av,
+        rect,
+        bv.transpose(),
+        rect,
+        alpha,
+        Par::Seq,
+    );
+    tri::matmul(
+        cv,
+        st,
+        Accum::Add,
+        bv,
+        rect,
+        av.transpose(),
+        rect,
+        alpha,
+        Par::Seq,
+    );
 }
 
 export! {

@@ -31,8 +31,8 @@ unsafe fn set_info(p: *mut c_int, info: c_int) {
 }
 
 /// Sizes below which hand-written loops are used instead of faer.
-const SMALL_CHOL: usize = 48;
-const SMALL_LU: usize = 48;
+const SMALL_CHOL: usize = 32;
+const SMALL_LU: usize = 24;
 const SMALL_SOLVE: usize = 32 * 32 * 32;
 
 // ---------------------------------------------------------------------------
@@ -443,7 +443,7 @@ export! {
     /// Only the `UPLO` triangle is read or written: the other strict
     /// triangle is left untouched, as in LAPACK. `INFO = k > 0` if the
     /// leading minor of order `k` is not positive definite (then the
-    /// triangle holds a partial factorization for `N <= 48`, and is left
+    /// triangle holds a partial factorization for `N <= 32`, and is left
     /// unchanged for larger `N`).
     ///
     /// # Safety

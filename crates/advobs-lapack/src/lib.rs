@@ -59,11 +59,16 @@
 //!   of the vector registers, which made clarabel's own (SSE) code about 2x
 //!   slower in a measurement. On x86_64 CPUs with AVX every exported
 //!   function therefore executes `vzeroupper` before returning.
-//! * **Performance.** Small problems use plain loops (faer's dispatch
-//!   overhead would dominate), larger ones faer's matmul, Cholesky, LU,
-//!   self-adjoint eigendecomposition and SVD, always single threaded
-//!   ([`faer::Par::Seq`]). Workspace arrays passed by the caller are not
-//!   used; faer allocates its own.
+//! * **Performance.** The level-3 BLAS and `?gemv` always go to faer's
+//!   matmul (its small-matrix kernels beat plain loops already at 4x4);
+//!   `?symv` runs fused loops on 64x64 diagonal blocks and faer on the
+//!   off-diagonal panels; Cholesky (`N <= 32`), LU (`N <= 24`) and small
+//!   triangular solves use plain loops, larger ones faer's Cholesky, LU and
+//!   triangular solves; `?syevr`, `?gesdd` and `?gesvd` use faer's
+//!   self-adjoint eigendecomposition and SVD. Everything is single threaded
+//!   ([`faer::Par::Seq`]). Caller-provided workspace arrays are not used
+//!   (faer allocates its own), but their sizes are checked as LAPACK does.
+//!   `examples/crossover.rs` times the routines around these thresholds.
 //! * **Safety.** This is the only crate of the project allowed to use
 //!   `unsafe`: it is confined to reading the pointer arguments, turning them
 //!   into bounds-checked slices and faer views, and `vzeroupper`.

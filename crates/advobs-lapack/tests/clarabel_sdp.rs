@@ -107,3 +107,62 @@ fn basic_sdp_f32() {
     ));
     assert!((solver.info.cost_primal - 4.840077).abs() < 1e-2);
 }
+
+/// A larger PSD cone: min t s.t. t I - M is PSD has optimum lambda_max(M).
+/// Exercises the faer-backed paths (n = 40 > every small-size threshold).
+#[test]
+fn lambda_max_lmi() {
+    let n = 40usize;
+    let mut seed = 0x1234_5678_9abc_def0u64;
+    let mut rnd = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut m = vec![0.0f64; n * n];
+    for j in 0..n {
+        for i in 0..=j {
+            let v = rnd();
+            m[i + j * n] = v;
+            m[j + i * n] = v;
+        }
+    }
+    // svec: upper triangle by columns, off-diagonals scaled by sqrt(2)
+    let sqrt2 = 2f64.sqrt();
+    let nvec = n * (n + 1) / 2;
+    let mut b = Vec::with_capacity(nvec);
+    let mut a_rows = Vec::new();
+    for j in 0..n {
+        for i in 0..=j {
+            if i == j {
+                b.push(-m[i + j * n]);
+                a_rows.push(b.len() - 1);
+            } else {
+                b.push(-sqrt2 * m[i + j * n]);
+            }
+        }
+    }
+    // s = b - A t = svec(t I - M)  =>  A = -svec(I)
+    let A = CscMatrix::new(nvec, 1, vec![0, n], a_rows, vec![-1.0; n]);
+    let P = CscMatrix::<f64>::zeros((1, 1));
+    let c = vec![1.0];
+    let cones = vec![PSDTriangleConeT(n)];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .build()
+        .unwrap();
+    let mut solver = DefaultSolver::new(&P, &c, &A, &b, &cones, settings).unwrap();
+    solver.solve();
+    assert_eq!(solver.solution.status, SolverStatus::Solved);
+
+    // reference: largest eigenvalue by faer directly
+    let mf = faer::Mat::<f64>::from_fn(n, n, |i, j| m[i + j * n]);
+    let ev = mf.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+    let lmax = ev.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let t = solver.solution.x[0];
+    assert!(
+        (t - lmax).abs() <= 1e-6 * (1.0 + lmax.abs()),
+        "t = {t}, lambda_max = {lmax}"
+    );
+}
