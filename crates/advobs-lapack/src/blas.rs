@@ -264,6 +264,7 @@ unsafe fn gemv<T: Real>(
     y: *mut T,
     incy: *const c_int,
 ) {
+    let (incx_p_null, incy_p_null) = (incx.is_null(), incy.is_null());
     // SAFETY: scalar arguments are null or valid for reads (contract).
     let (t, m, n, lda, incx, incy, alpha, beta) = unsafe {
         (
@@ -277,15 +278,16 @@ unsafe fn gemv<T: Real>(
             rd_val(beta),
         )
     };
-    // A null increment reads as -1, which is a valid increment: reject it.
     let bad = !is_trans(t)
         || m < 0
         || n < 0
         || alpha.is_none()
         || lda < max1(m)
         || incx == 0
+        || incx_p_null
         || beta.is_none()
-        || incy == 0;
+        || incy == 0
+        || incy_p_null;
     if bad {
         return;
     }
@@ -403,6 +405,7 @@ unsafe fn symv<T: Real>(
     y: *mut T,
     incy: *const c_int,
 ) {
+    let (incx_p_null, incy_p_null) = (incx.is_null(), incy.is_null());
     // SAFETY: scalar arguments are null or valid for reads (contract).
     let (u, n, lda, incx, incy, alpha, beta) = unsafe {
         (
@@ -420,8 +423,10 @@ unsafe fn symv<T: Real>(
         || alpha.is_none()
         || lda < max1(n)
         || incx == 0
+        || incx_p_null
         || beta.is_none()
-        || incy == 0;
+        || incy == 0
+        || incy_p_null;
     if bad {
         return;
     }

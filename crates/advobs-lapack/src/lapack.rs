@@ -512,7 +512,13 @@ unsafe fn potrs<T: Real>(
     // SAFETY: A and B span the given sizes (contract) and do not alias.
     let (a, b) = unsafe { (slice(a, span(nn, nn, lda)), slice_mut(b, span(nn, nr, ldb))) };
     let upper = ul == b'U';
-    no_unwind((), || chol_solve(upper, nn, nr, a, lda, b, ldb));
+    // `?POTRS` has no positive INFO; an internal panic is reported as N + 1.
+    let r = no_unwind(n + 1, || {
+        chol_solve(upper, nn, nr, a, lda, b, ldb);
+        0
+    });
+    // SAFETY: as above.
+    unsafe { set_info(info, r) };
 }
 
 /// Solves `A X = B` given the Cholesky factor in the `upper`/lower triangle.

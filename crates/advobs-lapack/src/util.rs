@@ -108,15 +108,17 @@ pub(crate) unsafe fn rd_char(p: *const c_char) -> u8 {
     }
 }
 
-/// Reads an `INTEGER` argument. A null pointer reads as `-1`, which is
-/// rejected wherever a dimension is expected.
+/// Reads an `INTEGER` argument. A null pointer reads as `c_int::MIN`, which
+/// is rejected wherever a dimension, leading dimension, index or workspace
+/// size is expected (and is not the `-1` of a workspace query); increments
+/// are checked for null separately.
 ///
 /// # Safety
 /// `p` is null or valid for reading one `c_int`.
 #[inline(always)]
 pub(crate) unsafe fn rd_int(p: *const c_int) -> c_int {
     if p.is_null() {
-        -1
+        c_int::MIN
     } else {
         // SAFETY: non-null, and valid for reads by the caller's contract.
         unsafe { *p }

@@ -234,3 +234,109 @@ fn vzeroupper_leaves_avx_state_clean() {
         "upper vector state dirty after dgemm_ (XINUSE = {xinuse:#x})"
     );
 }
+
+#[test]
+fn null_scalar_arguments_are_rejected() {
+    let (two, one) = (2i32, 1i32);
+    let n = b'N' as core::ffi::c_char;
+    let (alpha, beta) = (1.0f64, 0.0f64);
+    let a = [1.0f64, 2.0, 3.0, 4.0];
+    let x = [1.0f64, 1.0];
+    let mut y = [5.0f64, 6.0];
+    // null INCX / INCY / ALPHA: nothing happens
+    unsafe {
+        dgemv_(
+            &n,
+            &two,
+            &two,
+            &alpha,
+            a.as_ptr(),
+            &two,
+            x.as_ptr(),
+            null(),
+            &beta,
+            y.as_mut_ptr(),
+            &one,
+        )
+    };
+    unsafe {
+        dgemv_(
+            &n,
+            &two,
+            &two,
+            &alpha,
+            a.as_ptr(),
+            &two,
+            x.as_ptr(),
+            &one,
+            &beta,
+            y.as_mut_ptr(),
+            null(),
+        )
+    };
+    unsafe {
+        dgemv_(
+            &n,
+            &two,
+            &two,
+            null(),
+            a.as_ptr(),
+            &two,
+            x.as_ptr(),
+            &one,
+            &beta,
+            y.as_mut_ptr(),
+            &one,
+        )
+    };
+    let u = b'U' as core::ffi::c_char;
+    unsafe {
+        dsymv_(
+            &u,
+            &two,
+            &alpha,
+            a.as_ptr(),
+            &two,
+            null(),
+            null(),
+            &beta,
+            y.as_mut_ptr(),
+            &one,
+        )
+    };
+    assert_eq!(y, [5.0, 6.0]);
+    // a null LWORK is not a workspace query
+    let mut a2 = [2.0f64, 1.0, 1.0, 2.0];
+    let (mut w, mut z, mut isuppz) = ([0.0f64; 2], [0.0f64; 4], [0i32; 4]);
+    let (mut work, mut iwork) = ([-1.0f64; 52], [-1i32; 20]);
+    let (mut m, mut info) = (0, 0);
+    let (va, vv) = (b'A' as core::ffi::c_char, b'V' as core::ffi::c_char);
+    let (zero, izero, liwork) = (0.0f64, 0i32, 20i32);
+    unsafe {
+        dsyevr_(
+            &vv,
+            &va,
+            &u,
+            &two,
+            a2.as_mut_ptr(),
+            &two,
+            &zero,
+            &zero,
+            &izero,
+            &izero,
+            &zero,
+            &mut m,
+            w.as_mut_ptr(),
+            z.as_mut_ptr(),
+            &two,
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            null(),
+            iwork.as_mut_ptr(),
+            &liwork,
+            &mut info,
+        )
+    };
+    assert_eq!(info, -18);
+    assert_eq!(work[0], -1.0);
+}

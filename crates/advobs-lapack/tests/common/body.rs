@@ -1063,3 +1063,35 @@ fn svd_bad_arguments() {
     unsafe { gesdd(b'S', 4, 3, &mut a, 4, &mut s, &mut u, 4, &mut vt, 3, &mut work, 1000, &mut iwork, &mut info) };
     assert_eq!(info, -4);
 }
+
+#[test]
+fn non_finite_inputs_report_failure() {
+    let mut rng = Rng::new(19);
+    for &n in &[3usize, 40] {
+        // ?syevr: NaN in the referenced triangle
+        let mut a = rand_sym(&mut rng, n, n);
+        a[1] = F::NAN; // (1, 0): lower triangle
+        let mut w = vec![0.0 as F; n];
+        let mut z = vec![0.0 as F; n * n];
+        let mut isuppz = vec![0i32; 2 * n];
+        let mut work = vec![0.0 as F; 26 * n];
+        let mut iwork = vec![0i32; 10 * n];
+        let (mut m, mut info) = (0, 0);
+        unsafe {
+            syevr(b'V', b'A', b'L', n as i32, &mut a, n as i32, 0.0, 0.0, 0, 0, -1.0, &mut m, &mut w, &mut z, n as i32, &mut isuppz, &mut work, 26 * n as i32, &mut iwork, 10 * n as i32, &mut info)
+        };
+        assert!(info > 0, "syevr NaN: info {info}");
+        // ?potrf: NaN on the diagonal
+        let mut a = rand_spd(&mut rng, n, n);
+        a[n + 1] = F::NAN; // (1, 1)
+        unsafe { potrf(b'L', n as i32, &mut a, n as i32, &mut info) };
+        assert_eq!(info, 2, "potrf NaN");
+        // ?gesvd: infinity
+        let mut a = rand_mat(&mut rng, n, n, n);
+        a[0] = F::INFINITY;
+        let mut s = vec![0.0 as F; n];
+        let mut work = vec![0.0 as F; 10 * n];
+        unsafe { gesvd(b'N', b'N', n as i32, n as i32, &mut a, n as i32, &mut s, &mut [], 1, &mut [], 1, &mut work, 10 * n as i32, &mut info) };
+        assert!(info > 0, "gesvd inf: info {info}");
+    }
+}
