@@ -190,8 +190,9 @@ unsafe fn syevr<T: Real>(
         (lo, hi.max(lo))
     };
     let cnt = hi - lo;
-    // SAFETY: m is non-null (checked); W has n >= cnt elements.
+    // SAFETY: m is non-null (checked).
     unsafe { *m = cnt as c_int };
+    // SAFETY: W holds n >= cnt elements (contract) and aliases nothing else.
     let wv = unsafe { slice_mut(w, cnt) };
     wv.copy_from_slice(&vals[lo..hi]);
     if let Some(u) = vecs {
