@@ -427,7 +427,7 @@ fn graph_solution(s: &faer::Mat<f64>, n: usize) -> Result<Mat, LinalgError> {
         rmax = rmax.max(r[(i, i)].abs());
         rmin = rmin.min(r[(i, i)].abs());
     }
-    if rmin.is_nan() || rmin <= 1e-13 * rmax {
+    if rmin.is_nan() || rmin <= 4.0 * f64::EPSILON * rmax {
         return Err(LinalgError::NoStabilizingSolution {
             reason: "the stable invariant subspace has no graph form (X would be unbounded: \
                      (A, B) is not stabilizable)"
