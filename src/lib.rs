@@ -15,6 +15,7 @@
 #![warn(missing_docs)]
 
 pub mod adversary;
+pub mod bounds;
 pub mod cli;
 pub mod design;
 pub mod linalg;

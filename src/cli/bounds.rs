@@ -1,15 +1,170 @@
-//! `advobs bounds` (being written).
+//! `advobs bounds FILE --lambda L [--epsilon E] [--json]`: the trade-off limits of Section III
+//! at one `lambda` (Lemma 1, Theorem 2, Proposition 1) and the constants behind them.
 
+use super::common::{load_problem, positive_param, to_json};
+use super::lqr::RESIDUAL_LIMIT;
 use super::{CliError, Outcome};
+use crate::bounds::{Bounds, BoundsAt};
+use crate::report::table;
+use serde::Serialize;
+use std::path::PathBuf;
 
 /// Arguments of `advobs bounds`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct Args {
     /// Problem file (TOML).
-    pub file: Option<std::path::PathBuf>,
+    pub file: PathBuf,
+    /// Trade-off: allowed excess LQ cost tr((P - P*)V) (default: the file's [design] lambda).
+    #[arg(long)]
+    pub lambda: Option<f64>,
+    /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// JSON output of `advobs bounds`: the bounds at `lambda` and every constant used.
+#[derive(Debug, Serialize)]
+pub struct BoundsReport {
+    /// Problem name.
+    pub name: Option<String>,
+    /// `certified` or `not_certified` (residual check of the Lyapunov/Riccati solves).
+    pub status: &'static str,
+    /// Scaled residual of the ARE solution `P*`.
+    pub riccati_residual: f64,
+    /// The bounds at `lambda`.
+    #[serde(flatten)]
+    pub at: BoundsAt,
+    /// The constants.
+    #[serde(flatten)]
+    pub constants: Bounds,
+}
+
+/// `f64` or "not finite".
+fn opt(v: Option<f64>) -> String {
+    v.map_or("not finite (lambda >= lambda*)".to_string(), table::num)
+}
+
+/// Tables for a bounds report.
+pub fn report_text(r: &BoundsReport) -> String {
+    let c = &r.constants;
+    let a = &r.at;
+    let mut out = String::new();
+    out.push_str(&format!(
+        "Trade-off limits (Section III) at lambda = {}, epsilon = {}:\n",
+        table::num(a.lambda),
+        table::num(c.epsilon)
+    ));
+    out.push_str(&table::key_values(&[
+        ("Lemma 1: f(lambda) >= ||K - K*||", table::num(a.f)),
+        (
+            "Theorem 2.1: J_1 = tr(WV) >=",
+            format!(
+                "{} (J_1(0) = {})",
+                table::num(a.trace_lower_bound),
+                table::num(c.j1_0)
+            ),
+        ),
+        (
+            "Theorem 2.2: T = tr(W_eps^-1 V^-1) <=",
+            format!(
+                "{} (T(0) = {})",
+                opt(a.trace_inverse_upper_bound),
+                table::num(c.t0)
+            ),
+        ),
+        ("Proposition 1: T <=", table::num(a.proposition1_bound)),
+        (
+            "Theorem 2.2 finite for lambda <",
+            format!(
+                "lambda* = {} (f* = {})",
+                table::num(c.lambda_star),
+                table::num(c.f_star)
+            ),
+        ),
+        (
+            "Theorem 2.2 a(lambda), b(lambda)",
+            format!("{}, {}", table::num(a.theorem2_a), table::num(a.theorem2_b)),
+        ),
+    ]));
+    out.push_str("Constants:\n");
+    out.push_str(&table::key_values(&[
+        ("||Z*||", table::num(c.norm_zstar)),
+        ("tr(Z*)", table::num(c.trace_zstar)),
+        ("lambda_min(Z*)", table::num(c.min_eig_zstar)),
+        ("||U*||", table::num(c.norm_ustar)),
+        ("tr(S*)", table::num(c.trace_sstar)),
+        ("||B||", table::num(c.norm_b)),
+        ("lambda_min(R)", table::num(c.min_eig_r)),
+        (
+            "||V||, ||V^-1||, kappa(V)",
+            format!(
+                "{}, {}, {}",
+                table::num(c.norm_v),
+                table::num(c.norm_vinv),
+                table::num(c.kappa_v)
+            ),
+        ),
+        ("tr(V^-1)", table::num(c.trace_vinv)),
+        ("||A + BK*||", table::num(c.norm_closed_loop_star)),
+        (
+            "tr(W_eps^0), tr((W_eps^0)^-1)",
+            format!(
+                "{}, {}",
+                table::num(c.trace_weps0),
+                table::num(c.trace_weps0_inv)
+            ),
+        ),
+        (
+            "alpha (a = alpha f), beta (b = 1 - beta f)",
+            format!(
+                "{}, {}",
+                table::num(c.theorem2_alpha),
+                table::num(c.theorem2_beta)
+            ),
+        ),
+        ("Lyapunov residual", format!("{:.2e}", c.lyapunov_residual)),
+        ("Riccati residual", format!("{:.2e}", r.riccati_residual)),
+    ]));
+    out
 }
 
 /// Run `advobs bounds`.
-pub fn run(_args: Args) -> Result<Outcome, CliError> {
-    Err(CliError::Failed("advobs bounds is not implemented yet".into()))
+pub fn run(args: Args) -> Result<Outcome, CliError> {
+    let problem = load_problem(&args.file)?;
+    let lambda = positive_param("lambda", args.lambda, problem.design.lambda, None)?;
+    let epsilon = positive_param("epsilon", args.epsilon, problem.design.epsilon, Some(1e-4))?;
+    let nominal = crate::lqr::lqr_for(&problem)
+        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    let constants = Bounds::new(&problem, &nominal, epsilon)
+        .map_err(|e| CliError::Failed(format!("computing the bounds' constants: {e}")))?;
+    let ok =
+        constants.lyapunov_residual <= RESIDUAL_LIMIT && nominal.riccati_residual <= RESIDUAL_LIMIT;
+    let report = BoundsReport {
+        name: problem.name.clone(),
+        status: if ok { "certified" } else { "not_certified" },
+        riccati_residual: nominal.riccati_residual,
+        at: constants.at(lambda),
+        constants,
+    };
+    if args.json {
+        println!("{}", to_json(&report)?);
+    } else {
+        print!("{}", report_text(&report));
+        println!(
+            "Status: {}",
+            if ok {
+                "certified"
+            } else {
+                "NOT certified (a residual check failed)"
+            }
+        );
+    }
+    Ok(if ok {
+        Outcome::Certified
+    } else {
+        Outcome::NotCertified
+    })
 }

@@ -1,3 +1,4 @@
 //! Human-readable output: aligned tables (and, elsewhere in this module, figures and reports).
 
+pub mod plot;
 pub mod table;

@@ -1,0 +1,571 @@
+//! The trade-off limits of Section III: Lemma 1 (`||K - K*|| <= f(lambda)`), Theorem 2 (lower
+//! bounds on the values of Problems 1 and 2), Proposition 1 (a global bound for Problem 2) and
+//! Proposition 3 (certificates against every subset of the adversary's sensors).
+//!
+//! Notation: `A* = A + B K*` (paper convention `u = K x`, `K* = -R^-1 B' P*`), norms are spectral
+//! norms, `lambda_min` is the smallest eigenvalue, `kappa(V) = ||V|| ||V^-1||`,
+//! `T = tr(W_eps^-1 V^-1) = -J_2` is Problem 2's objective written as a positive number, and
+//! `J_1 = tr(W V)` is Problem 1's. Every bound of Lemma 1, Theorem 2 and Proposition 1 holds for
+//! **every** stabilizing `K` with `tr((P - P*) V) <= lambda`, not only for the optimisers: the
+//! proofs use nothing else. So `T(K) <= bound` and `tr(W_K V) >= bound` can be checked on any
+//! feasible gain.
+//!
+//! [`Bounds::new`] computes the `lambda`-independent constants once (five Lyapunov solves);
+//! the per-`lambda` bounds ([`Bounds::at`]) are a few flops each.
+//!
+//! # Theorem 2, item 2: statement versus proof
+//!
+//! The statement (eq. trade2) has `a = 2 kappa(V) f ||V|| ||B|| ||U*|| tr(W_eps^0) tr((W_eps^0)^-1)`,
+//! the proof's last step (eq. th1end1 combined with th1end2) has `tr((W_eps^0)^-1 V^-1)` in place
+//! of `tr((W_eps^0)^-1)` (both carry the `||V||` factor, which enters through
+//! `tr(W_eps^-1) <= ||V|| tr(W_eps^-1 V^-1)`). The two agree when `V = I` (both of the paper's
+//! examples). Checking the proof step by step: `|tr((W^0)^-1 X W^-1 V^-1)| <= tr((W^0)^-1)
+//! ||X W^-1|| ||V^-1|| <= kappa(V) T0 ||X W^-1||` (with `tr(M) <= ||V|| tr(M V^-1)` for
+//! `M >= 0`), `||X|| <= 2 f ||B|| ||W_eps|| ||U*||`, `||W_eps|| ||W_eps^-1|| <= tr(W_eps)
+//! tr(W_eps^-1)`, `tr(W_eps^-1) <= ||V|| T` and `tr(W_eps) <= tr(W_eps^0) / b`; regrouping
+//! `T <= T0 + (a / b) T` gives `T <= T0 / (1 - a / b)` with
+//! **`a = 2 kappa(V) f ||V|| ||B|| ||U*|| tr(W_eps^0) T0`, `T0 = tr((W_eps^0)^-1 V^-1)`**, which is
+//! what this module uses. The statement's factor is not a valid replacement in general: when
+//! `tr((W_eps^0)^-1) < tr((W_eps^0)^-1 V^-1)` (e.g. `V = I/2`) it gives a smaller `a` and a bound
+//! that the proof does not support. The statement's factor is reported separately
+//! ([`Bounds::theorem2_alpha_statement`]) for comparison only.
+
+use crate::Mat;
+use crate::linalg::{self, LinalgError};
+use crate::lqr::Lqr;
+use crate::metrics::{self, AnalysisError};
+use crate::model::{ModelError, Problem};
+use serde::Serialize;
+
+/// Errors of the bounds layer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoundsError {
+    /// A matrix equation could not be solved.
+    #[error(transparent)]
+    Linalg(#[from] LinalgError),
+    /// A gain could not be analysed.
+    #[error(transparent)]
+    Analysis(#[from] AnalysisError),
+    /// A sensor subset is invalid.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A parameter is out of range.
+    #[error("{name} must be a positive finite number, got {value}")]
+    BadParameter {
+        /// Parameter name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A quantity the bounds need is degenerate (e.g. a singular matrix).
+    #[error("{0}")]
+    Degenerate(String),
+}
+
+/// `Z*`, `S*`, `U*` of Section III-A, with the largest relative residual of the three solves.
+#[derive(Debug, Clone)]
+pub struct NominalLyapunov {
+    /// `Z*`: `(A+BK*) Z* + Z* (A+BK*)' + V = 0` (eq. ZLE).
+    pub z: Mat,
+    /// `S*`: `(A+BK*) S* + S* (A+BK*)' + I = 0` (eq. SLE).
+    pub s: Mat,
+    /// `U*`: `(A+BK*)' U* + U* (A+BK*) + I = 0`.
+    pub u: Mat,
+    /// Largest relative residual of the three Lyapunov solves.
+    pub residual: f64,
+}
+
+/// Solve the three Lyapunov equations at the start of Section III-A for `A* = A + B K*`:
+/// `A* Z* + Z* A*' + V = 0`, `A* S* + S* A*' + I = 0`, `A*' U* + U* A* + I = 0`.
+pub fn nominal_lyapunov(problem: &Problem, nominal: &Lqr) -> Result<NominalLyapunov, BoundsError> {
+    let n = problem.n();
+    let m = metrics::closed_loop(&problem.a, &problem.b, &nominal.k);
+    let eye = Mat::identity(n, n);
+    let z = linalg::lyap(&m, &problem.v)?;
+    let s = linalg::lyap(&m, &eye)?;
+    let u = linalg::lyap_adjoint(&m, &eye)?;
+    let residual = z.residual.max(s.residual).max(u.residual);
+    Ok(NominalLyapunov {
+        z: linalg::symmetrize(&z.x),
+        s: linalg::symmetrize(&s.x),
+        u: linalg::symmetrize(&u.x),
+        residual,
+    })
+}
+
+/// The constants of Lemma 1, Theorem 2 and Proposition 1, computed once per problem and `epsilon`.
+/// Serialised field names are a public interface (the JSON of `advobs bounds` / `advobs sweep`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Bounds {
+    /// Regularisation `epsilon` of Problem 2 used for `W_eps^0`, `T0` and Proposition 1.
+    pub epsilon: f64,
+    /// `||Z*||`.
+    #[serde(rename = "norm_Zstar")]
+    pub norm_zstar: f64,
+    /// `tr(Z*)`.
+    #[serde(rename = "trace_Zstar")]
+    pub trace_zstar: f64,
+    /// `lambda_min(Z*)`.
+    #[serde(rename = "min_eig_Zstar")]
+    pub min_eig_zstar: f64,
+    /// `||U*||`.
+    #[serde(rename = "norm_Ustar")]
+    pub norm_ustar: f64,
+    /// `tr(S*)`.
+    #[serde(rename = "trace_Sstar")]
+    pub trace_sstar: f64,
+    /// `||B||`.
+    #[serde(rename = "norm_B")]
+    pub norm_b: f64,
+    /// `lambda_min(R)`.
+    #[serde(rename = "min_eig_R")]
+    pub min_eig_r: f64,
+    /// `||V||`.
+    #[serde(rename = "norm_V")]
+    pub norm_v: f64,
+    /// `||V^-1||`.
+    #[serde(rename = "norm_Vinv")]
+    pub norm_vinv: f64,
+    /// `kappa(V) = ||V|| ||V^-1||`.
+    #[serde(rename = "kappa_V")]
+    pub kappa_v: f64,
+    /// `tr(V^-1)`.
+    #[serde(rename = "trace_Vinv")]
+    pub trace_vinv: f64,
+    /// `||A + B K*||`.
+    #[serde(rename = "norm_closed_loop_star")]
+    pub norm_closed_loop_star: f64,
+    /// `tr(W_eps^0)`, `W_eps^0` the regularised Gramian at `K = K*`.
+    #[serde(rename = "trace_Weps0")]
+    pub trace_weps0: f64,
+    /// `tr((W_eps^0)^-1)` (the statement's factor in Theorem 2, item 2).
+    #[serde(rename = "trace_Weps0_inv")]
+    pub trace_weps0_inv: f64,
+    /// `J_1(0) = tr(W^0 V)`, `W^0` the Gramian at `K = K*`.
+    #[serde(rename = "J1_0")]
+    pub j1_0: f64,
+    /// `T0 = T(0) = tr((W_eps^0)^-1 V^-1) = -J_2(0)`.
+    #[serde(rename = "T0")]
+    pub t0: f64,
+    /// `tr((W^0)^-1 V^-1)` (unregularised; `None` when `W^0` is singular).
+    #[serde(rename = "trace_W0inv_Vinv")]
+    pub trace_w0inv_vinv: Option<f64>,
+    /// Theorem 2, item 2: `a(lambda) = theorem2_alpha * f(lambda)`, with
+    /// `theorem2_alpha = 2 kappa(V) ||V|| ||B|| ||U*|| tr(W_eps^0) T0` (the proof's, valid, factor).
+    pub theorem2_alpha: f64,
+    /// The statement's version, `2 kappa(V) ||V|| ||B|| ||U*|| tr(W_eps^0) tr((W_eps^0)^-1)`, for
+    /// comparison only (see the module docs: not used in any bound).
+    pub theorem2_alpha_statement: f64,
+    /// Theorem 2, item 2: `b(lambda) = 1 - theorem2_beta * f(lambda)`, `theorem2_beta = 2 tr(S*) ||B||`.
+    pub theorem2_beta: f64,
+    /// `f* = 1 / (alpha + beta)`: the item-2 bound is finite exactly while `f(lambda) < f*`.
+    pub f_star: f64,
+    /// `lambda*` of Theorem 2, item 2: `f(lambda*) = f*` (where `a = b`); the bound is finite for
+    /// `lambda < lambda*`.
+    pub lambda_star: f64,
+    /// Largest relative residual of the Lyapunov solves behind the constants.
+    pub lyapunov_residual: f64,
+}
+
+/// The bounds at one `lambda` (the JSON of `advobs bounds`).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct BoundsAt {
+    /// Trade-off parameter.
+    pub lambda: f64,
+    /// Lemma 1: `f(lambda) >= ||K - K*||` for every feasible `K`.
+    pub f: f64,
+    /// Theorem 2, item 1: `J_1(lambda) >= trace_lower_bound`.
+    pub trace_lower_bound: f64,
+    /// Theorem 2, item 2 written for `T`: `T(lambda) <= trace_inverse_upper_bound`, i.e.
+    /// `J_2(lambda) >= -trace_inverse_upper_bound`; `None` where the bound is not finite
+    /// (`lambda >= lambda*`).
+    pub trace_inverse_upper_bound: Option<f64>,
+    /// Proposition 1 written for `T`: `T(lambda) <= proposition1_bound` for all `lambda`.
+    pub proposition1_bound: f64,
+    /// `a(lambda)` of Theorem 2, item 2.
+    pub theorem2_a: f64,
+    /// `b(lambda)` of Theorem 2, item 2.
+    pub theorem2_b: f64,
+}
+
+impl Bounds {
+    /// Compute the `lambda`-independent constants for `problem`, its LQR design `nominal` and
+    /// Problem 2's `epsilon` (Section III-A: `Z*`, `S*`, `U*`, `W^0`, `W_eps^0` and the norms).
+    pub fn new(problem: &Problem, nominal: &Lqr, epsilon: f64) -> Result<Bounds, BoundsError> {
+        if !(epsilon.is_finite() && epsilon > 0.0) {
+            return Err(BoundsError::BadParameter {
+                name: "epsilon",
+                value: epsilon,
+            });
+        }
+        let nl = nominal_lyapunov(problem, nominal)?;
+        let mstar = metrics::closed_loop(&problem.a, &problem.b, &nominal.k);
+        let w0 = metrics::gramian(&mstar, &problem.c)?;
+        let we0 = metrics::regularized_gramian(&mstar, &problem.c, epsilon)?;
+        let we0x = linalg::symmetrize(&we0.x);
+        let v = &problem.v;
+        let vinv = linalg::psd::spd_inverse(v)
+            .ok_or_else(|| BoundsError::Degenerate("V is singular".into()))?;
+        let we0inv = linalg::psd::spd_inverse(&we0x).ok_or_else(|| {
+            BoundsError::Degenerate("W_eps at K* is singular to working precision".into())
+        })?;
+        let norm_v = linalg::spectral_norm(v);
+        let norm_vinv = linalg::spectral_norm(&vinv);
+        let norm_b = linalg::spectral_norm(&problem.b);
+        let norm_ustar = linalg::spectral_norm(&nl.u);
+        let trace_sstar = nl.s.trace();
+        let trace_weps0 = we0x.trace();
+        let trace_weps0_inv = we0inv.trace();
+        let t0 = (&we0inv * &vinv).trace();
+        let kappa_v = norm_v * norm_vinv;
+        let common = 2.0 * kappa_v * norm_v * norm_b * norm_ustar * trace_weps0;
+        let theorem2_alpha = common * t0;
+        let theorem2_alpha_statement = common * trace_weps0_inv;
+        let theorem2_beta = 2.0 * trace_sstar * norm_b;
+        let min_eig_zstar = linalg::min_sym_eigenvalue(&nl.z);
+        let min_eig_r = linalg::min_sym_eigenvalue(&problem.r);
+        if !(min_eig_zstar > 0.0 && min_eig_r > 0.0) {
+            return Err(BoundsError::Degenerate(format!(
+                "Lemma 1 needs lambda_min(Z*) > 0 and lambda_min(R) > 0, got {min_eig_zstar:e} \
+                 and {min_eig_r:e}"
+            )));
+        }
+        let mut b = Bounds {
+            epsilon,
+            norm_zstar: linalg::spectral_norm(&nl.z),
+            trace_zstar: nl.z.trace(),
+            min_eig_zstar,
+            norm_ustar,
+            trace_sstar,
+            norm_b,
+            min_eig_r,
+            norm_v,
+            norm_vinv,
+            kappa_v,
+            trace_vinv: vinv.trace(),
+            norm_closed_loop_star: linalg::spectral_norm(&mstar),
+            trace_weps0,
+            trace_weps0_inv,
+            j1_0: (&w0.x * v).trace(),
+            t0,
+            trace_w0inv_vinv: metrics::trace_inverse(&w0.x, v),
+            theorem2_alpha,
+            theorem2_alpha_statement,
+            theorem2_beta,
+            f_star: 0.0,
+            lambda_star: 0.0,
+            lyapunov_residual: nl.residual.max(w0.residual).max(we0.residual),
+        };
+        b.f_star = theorem2_f_star(theorem2_alpha, theorem2_beta);
+        b.lambda_star = b.lambda_of_f(b.f_star);
+        Ok(b)
+    }
+
+    /// Lemma 1's `c = ||Z*|| ||V^-1|| ||B||` (the linear coefficient of its quadratic).
+    fn lemma1_c(&self) -> f64 {
+        self.norm_zstar * self.norm_vinv * self.norm_b
+    }
+
+    /// Lemma 1's `q = lambda_min(Z*) lambda_min(R)` (the quadratic coefficient).
+    fn lemma1_q(&self) -> f64 {
+        self.min_eig_zstar * self.min_eig_r
+    }
+
+    /// Lemma 1: `||K - K*|| <= f(lambda)` with
+    /// `f(lambda) = lambda ||Z*|| ||V^-1|| ||B|| / (lambda_min(Z*) lambda_min(R)) * (1 + sqrt(1 +
+    /// lambda_min(Z*) lambda_min(R) / (lambda ||Z*||^2 ||V^-1||^2 ||B||^2)))`, evaluated as the
+    /// positive root `(c lambda + sqrt(c^2 lambda^2 + q lambda)) / q` of the proof's quadratic
+    /// `q x^2 - 2 c lambda x - lambda = 0` (`c = ||Z*|| ||V^-1|| ||B||`, `q = lambda_min(Z*)
+    /// lambda_min(R)`); the same number without the division by `lambda c^2` (valid for `B = 0`).
+    /// `f ~ sqrt(lambda / q)` as `lambda -> 0` and `f ~ 2 c lambda / q` as `lambda -> inf`.
+    pub fn f(&self, lambda: f64) -> f64 {
+        if lambda.is_nan() || lambda <= 0.0 {
+            return 0.0;
+        }
+        let (c, q) = (self.lemma1_c(), self.lemma1_q());
+        let cl = c * lambda;
+        (cl + (cl * cl + q * lambda).sqrt()) / q
+    }
+
+    /// The inverse of Lemma 1's `f` in closed form: `f(lambda) = x` for
+    /// `lambda = q x^2 / (1 + 2 c x)` (the proof's quadratic solved for `lambda`).
+    pub fn lambda_of_f(&self, x: f64) -> f64 {
+        if x.is_nan() || x <= 0.0 {
+            return 0.0;
+        }
+        if x.is_infinite() {
+            return f64::INFINITY;
+        }
+        let (c, q) = (self.lemma1_c(), self.lemma1_q());
+        q * x * x / (1.0 + 2.0 * c * x)
+    }
+
+    /// The inverse of `f` by bisection on the monotone `f` (a second method for
+    /// [`Bounds::lambda_of_f`]): the `lambda` with `f(lambda) = x`, to a relative tolerance of
+    /// `1e-14`.
+    pub fn lambda_of_f_bisection(&self, x: f64) -> f64 {
+        if x.is_nan() || x <= 0.0 {
+            return 0.0;
+        }
+        if x.is_infinite() {
+            return f64::INFINITY;
+        }
+        let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
+        while self.f(hi) < x {
+            hi *= 2.0;
+            if hi > 1e300 {
+                return f64::INFINITY;
+            }
+        }
+        for _ in 0..2000 {
+            let mid = 0.5 * (lo + hi);
+            if self.f(mid) < x {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-14 * hi {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// Theorem 2, item 1 (eq. trade1): `J_1(lambda) >= J_1(0) / (1 + 2 tr(Z*) f(lambda) ||V^-1|| ||B||)`.
+    pub fn trace_lower_bound(&self, lambda: f64) -> f64 {
+        self.j1_0 / (1.0 + 2.0 * self.trace_zstar * self.f(lambda) * self.norm_vinv * self.norm_b)
+    }
+
+    /// Theorem 2, item 2 (eqs. th1end1, th1end2) written for `T = tr(W_eps^-1 V^-1) = -J_2`:
+    /// `T(lambda) <= T(0) / (1 - a / b)` with `a = 2 kappa(V) f ||V|| ||B|| ||U*|| tr(W_eps^0)
+    /// tr((W_eps^0)^-1 V^-1)` (the proof's factor, see the module docs) and
+    /// `b = 1 - 2 tr(S*) f ||B||`; `None` unless `b > 0` and `a < b` (i.e. `lambda < lambda*`).
+    pub fn trace_inverse_upper_bound(&self, lambda: f64) -> Option<f64> {
+        let (a, b) = self.theorem2_ab(lambda);
+        if b > 0.0 && a < b {
+            Some(self.t0 / (1.0 - a / b))
+        } else {
+            None
+        }
+    }
+
+    /// `(a(lambda), b(lambda))` of Theorem 2, item 2.
+    pub fn theorem2_ab(&self, lambda: f64) -> (f64, f64) {
+        let f = self.f(lambda);
+        (self.theorem2_alpha * f, 1.0 - self.theorem2_beta * f)
+    }
+
+    /// Proposition 1 written for `T`: `T(lambda) <= 2 tr(V^-1) (||A + B K*|| + ||B|| f(lambda)) / epsilon`
+    /// (i.e. `J_2(lambda) >= -` that), for all `lambda >= 0`.
+    pub fn proposition1_bound(&self, lambda: f64) -> f64 {
+        2.0 * self.trace_vinv * (self.norm_closed_loop_star + self.norm_b * self.f(lambda))
+            / self.epsilon
+    }
+
+    /// All bounds at one `lambda`.
+    pub fn at(&self, lambda: f64) -> BoundsAt {
+        let (a, b) = self.theorem2_ab(lambda);
+        BoundsAt {
+            lambda,
+            f: self.f(lambda),
+            trace_lower_bound: self.trace_lower_bound(lambda),
+            trace_inverse_upper_bound: self.trace_inverse_upper_bound(lambda),
+            proposition1_bound: self.proposition1_bound(lambda),
+            theorem2_a: a,
+            theorem2_b: b,
+        }
+    }
+}
+
+/// Theorem 2, item 2: with `a = alpha f` and `b = 1 - beta f`, the bound is finite exactly while
+/// `a < b` (which implies `b > 0`), i.e. `f < f* = 1 / (alpha + beta)`; `lambda* = f^-1(f*)`.
+pub fn theorem2_f_star(alpha: f64, beta: f64) -> f64 {
+    let s = alpha + beta;
+    if s > 0.0 { 1.0 / s } else { f64::INFINITY }
+}
+
+/// The metrics of one gain seen through one set of sensors (rows of the superset `C`).
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorSetMetrics {
+    /// The rows of the superset `C` (1-based, as on the command line).
+    pub rows: Vec<usize>,
+    /// `J_o1 = tr(W V)`.
+    #[serde(rename = "trace_WV")]
+    pub trace_wv: f64,
+    /// `tr(W^-1 V^-1) = -J_o2`; `None` (infinite) when `W` is singular.
+    #[serde(rename = "trace_Winv_Vinv")]
+    pub trace_winv_vinv: Option<f64>,
+    /// `tr(W_eps^-1 V^-1)`, Problem 2's objective for these sensors.
+    #[serde(rename = "trace_Weps_inv_Vinv")]
+    pub trace_weps_inv_vinv: Option<f64>,
+    /// Largest relative residual of the Gramian solves.
+    pub lyapunov_residual: f64,
+}
+
+/// One subset checked against the superset (Proposition 3).
+#[derive(Debug, Clone, Serialize)]
+pub struct SubsetCheck {
+    /// The subset's metrics.
+    #[serde(flatten)]
+    pub metrics: SensorSetMetrics,
+    /// `tr(W_hat V) <= tr(W V)` (`J_o1(K; C_hat) <= J_o1(K; C)`), within the tolerance.
+    pub trace_holds: bool,
+    /// `tr(W_hat^-1 V^-1) >= tr(W^-1 V^-1)` (`J_o2(K; C_hat) <= J_o2(K; C)`), within the tolerance.
+    pub trace_inverse_holds: bool,
+    /// `tr(W_eps_hat^-1 V^-1) >= tr(W_eps^-1 V^-1)` (the same for Problem 2's regularised Gramian).
+    pub trace_eps_inverse_holds: bool,
+}
+
+/// Proposition 3 as a certificate for a designed `K`: for every listed subset `C_hat` of the
+/// adversary's possible sensors `C`, `tr(W_hat V) <= tr(W V)` and `tr(W_hat^-1 V^-1) >=
+/// tr(W^-1 V^-1)`: the adversary observes no more through any subset than through `C`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Certificate {
+    /// `epsilon` used for `W_eps`.
+    pub epsilon: f64,
+    /// Relative tolerance of the comparisons.
+    pub tolerance: f64,
+    /// `tr((P - P*) V)` of the gain.
+    pub lq_excess: f64,
+    /// Largest real part of the eigenvalues of `A + BK` (negative).
+    pub max_real_closed_loop_eigenvalue: f64,
+    /// The superset's metrics.
+    pub superset: SensorSetMetrics,
+    /// Every subset, checked.
+    pub subsets: Vec<SubsetCheck>,
+    /// `true` when every inequality holds for every subset.
+    pub holds: bool,
+}
+
+/// All nonempty subsets of `0..p` with at most `max_size` elements (0-based, in lexicographic
+/// order by size then rows), excluding the full set. `None` when there would be more than `limit`.
+pub fn nonempty_subsets(p: usize, max_size: usize, limit: usize) -> Option<Vec<Vec<usize>>> {
+    fn push_combinations(
+        p: usize,
+        size: usize,
+        cur: &mut Vec<usize>,
+        out: &mut Vec<Vec<usize>>,
+        limit: usize,
+    ) -> bool {
+        if cur.len() == size {
+            out.push(cur.clone());
+            return out.len() <= limit;
+        }
+        let first = cur.last().map_or(0, |&l| l + 1);
+        // Leave room for the remaining elements.
+        let last = p - (size - cur.len());
+        for i in first..=last {
+            cur.push(i);
+            let ok = push_combinations(p, size, cur, out, limit);
+            cur.pop();
+            if !ok {
+                return false;
+            }
+        }
+        true
+    }
+    let max_size = max_size.min(p.saturating_sub(1));
+    let mut out = Vec::new();
+    for size in 1..=max_size {
+        if !push_combinations(p, size, &mut Vec::with_capacity(size), &mut out, limit) {
+            return None;
+        }
+    }
+    Some(out)
+}
+
+fn sensor_metrics(
+    m: &Mat,
+    c: &Mat,
+    v: &Mat,
+    epsilon: f64,
+    rows: Vec<usize>,
+) -> Result<SensorSetMetrics, BoundsError> {
+    let w = metrics::gramian(m, c)?;
+    let we = metrics::regularized_gramian(m, c, epsilon)?;
+    let wx = linalg::symmetrize(&w.x);
+    let wex = linalg::symmetrize(&we.x);
+    Ok(SensorSetMetrics {
+        rows,
+        trace_wv: (&wx * v).trace(),
+        trace_winv_vinv: metrics::trace_inverse(&wx, v),
+        trace_weps_inv_vinv: metrics::trace_inverse(&wex, v),
+        lyapunov_residual: w.residual.max(we.residual),
+    })
+}
+
+/// `hat >= sup` for possibly infinite (`None`) trace-inverse values, within relative `tol`.
+fn inverse_holds(hat: Option<f64>, sup: Option<f64>, tol: f64) -> bool {
+    match (hat, sup) {
+        (None, _) => true,
+        (Some(_), None) => false,
+        (Some(h), Some(s)) => h >= s * (1.0 - tol),
+    }
+}
+
+/// Proposition 3: evaluate `K` through the superset `C` of `problem` and through each subset of
+/// its rows (`subsets`: 0-based row lists), and check `J_oj(K; C_hat) <= J_oj(K; C)`, i.e.
+/// `tr(W_hat V) <= tr(W V)` and `tr(W_hat^-1 V^-1) >= tr(W^-1 V^-1)` (also for `W_eps`), to the
+/// relative tolerance `tolerance`.
+pub fn certify(
+    problem: &Problem,
+    nominal: &Lqr,
+    k: &Mat,
+    subsets: &[Vec<usize>],
+    epsilon: f64,
+    tolerance: f64,
+) -> Result<Certificate, BoundsError> {
+    if !(epsilon.is_finite() && epsilon > 0.0) {
+        return Err(BoundsError::BadParameter {
+            name: "epsilon",
+            value: epsilon,
+        });
+    }
+    let (m, max_real) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+    let lq_excess = lq_excess(problem, nominal, k)?;
+    let v = &problem.v;
+    let all: Vec<usize> = (1..=problem.p()).collect();
+    let superset = sensor_metrics(&m, &problem.c, v, epsilon, all)?;
+    let mut checks = Vec::with_capacity(subsets.len());
+    for rows in subsets {
+        let sub = problem.with_sensors(rows)?;
+        let sm = sensor_metrics(&m, &sub.c, v, epsilon, rows.iter().map(|r| r + 1).collect())?;
+        let scale = superset.trace_wv.abs().max(f64::MIN_POSITIVE);
+        let trace_holds = sm.trace_wv <= superset.trace_wv + tolerance * scale;
+        let trace_inverse_holds =
+            inverse_holds(sm.trace_winv_vinv, superset.trace_winv_vinv, tolerance);
+        let trace_eps_inverse_holds = inverse_holds(
+            sm.trace_weps_inv_vinv,
+            superset.trace_weps_inv_vinv,
+            tolerance,
+        );
+        checks.push(SubsetCheck {
+            metrics: sm,
+            trace_holds,
+            trace_inverse_holds,
+            trace_eps_inverse_holds,
+        });
+    }
+    let holds = checks
+        .iter()
+        .all(|c| c.trace_holds && c.trace_inverse_holds && c.trace_eps_inverse_holds);
+    Ok(Certificate {
+        epsilon,
+        tolerance,
+        lq_excess,
+        max_real_closed_loop_eigenvalue: max_real,
+        superset,
+        subsets: checks,
+        holds,
+    })
+}
+
+/// `tr((P_K - P*) V)` for a stabilizing `K`, computed without cancellation from Lemma 1's
+/// identity `(A+BK)' P~ + P~ (A+BK) + K~' R K~ = 0`, `K~ = K - K*`.
+pub fn lq_excess(problem: &Problem, nominal: &Lqr, k: &Mat) -> Result<f64, BoundsError> {
+    let (m, _) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+    let kt = k - &nominal.k;
+    let rhs = linalg::symmetrize(&(kt.transpose() * &problem.r * &kt));
+    let pt = linalg::lyap_adjoint(&m, &rhs)?;
+    Ok((&pt.x * &problem.v).trace())
+}
