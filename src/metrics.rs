@@ -120,7 +120,10 @@ pub struct GainMetrics {
     #[serde(rename = "trace_Winv")]
     pub trace_winv: Option<f64>,
     /// `tr(W_eps^-1 V^-1)`, Problem 2's objective, when `epsilon` is known.
-    #[serde(rename = "trace_Weps_inv_Vinv", skip_serializing_if = "Option::is_none")]
+    #[serde(
+        rename = "trace_Weps_inv_Vinv",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub trace_weps_inv_vinv: Option<f64>,
     /// `epsilon` used for `W_eps`.
     #[serde(skip_serializing_if = "Option::is_none")]

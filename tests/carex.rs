@@ -4,7 +4,9 @@
 //! stabilizing solution exists (CAREX 2.5 at eps = 0).
 
 use advobs::Mat;
-use advobs::linalg::{LinalgError, care, dense::from_rows, max_real_eigenvalue, riccati::riccati_g};
+use advobs::linalg::{
+    LinalgError, care, dense::from_rows, max_real_eigenvalue, riccati::riccati_g,
+};
 use serde::Deserialize;
 use std::path::PathBuf;
 
@@ -51,11 +53,13 @@ fn load(file: &str) -> Case {
 /// Solve and check: stabilizing, small scaled residual, and `X_exact` to `tol` where known.
 fn check_solved(file: &str, tol: f64) {
     let c = load(file);
-    let s = care(&c.a, &c.b, &c.q, &c.r)
-        .unwrap_or_else(|e| panic!("{} ({file}): {e}", c.name));
+    let s = care(&c.a, &c.b, &c.q, &c.r).unwrap_or_else(|e| panic!("{} ({file}): {e}", c.name));
     assert!(s.residual < 1e-10, "{file}: residual {:.2e}", s.residual);
     let g = riccati_g(&c.b, &c.r).unwrap();
-    assert!(max_real_eigenvalue(&(&c.a - &g * &s.x)) < 0.0, "{file}: not stabilizing");
+    assert!(
+        max_real_eigenvalue(&(&c.a - &g * &s.x)) < 0.0,
+        "{file}: not stabilizing"
+    );
     if let Some(x) = &c.x_exact {
         let rel = (&s.x - x).norm() / x.norm();
         assert!(rel < tol, "{file}: relative error {rel:.2e} vs X_exact");
@@ -129,7 +133,11 @@ fn carex_4_1_integrator_chain() {
     assert!(s.residual < 1e-10, "residual {:.2e}", s.residual);
     let n = c.a.nrows();
     // Closed form for one entry: X(1, n) = sqrt(q r) = 1.
-    assert!((s.x[(0, n - 1)] - 1.0).abs() < 1e-8, "X(1,n) = {}", s.x[(0, n - 1)]);
+    assert!(
+        (s.x[(0, n - 1)] - 1.0).abs() < 1e-8,
+        "X(1,n) = {}",
+        s.x[(0, n - 1)]
+    );
 }
 
 /// The non-default, harder parameter files: the solver must either return a certified solution
@@ -139,13 +147,23 @@ fn check_solved_or_refused(file: &str) -> bool {
     let c = load(file);
     match care(&c.a, &c.b, &c.q, &c.r) {
         Ok(s) => {
-            assert!(s.residual < 1e-10, "{file}: Ok with residual {:.2e}", s.residual);
+            assert!(
+                s.residual < 1e-10,
+                "{file}: Ok with residual {:.2e}",
+                s.residual
+            );
             let g = riccati_g(&c.b, &c.r).unwrap();
             let max_real = max_real_eigenvalue(&(&c.a - &g * &s.x));
-            assert!(max_real < 0.0, "{file}: Ok but not stabilizing ({max_real:.2e})");
+            assert!(
+                max_real < 0.0,
+                "{file}: Ok but not stabilizing ({max_real:.2e})"
+            );
             if let Some(x) = &c.x_exact {
                 let rel = (&s.x - x).norm() / x.norm();
-                assert!(rel < 1e-6, "{file}: Ok but relative error {rel:.2e} vs X_exact");
+                assert!(
+                    rel < 1e-6,
+                    "{file}: Ok but relative error {rel:.2e} vs X_exact"
+                );
             }
             true
         }
@@ -178,7 +196,10 @@ fn carex_2_5_eps1e_4_closed_loop_poles() {
     let g = riccati_g(&c.b, &c.r).unwrap();
     let ev = advobs::linalg::closed_loop_eigenvalues(&(&c.a - &g * &s.x)).unwrap();
     for (re, im) in ev {
-        assert!((re + 1e-4).abs() < 1e-9 && (im.abs() - 1.0).abs() < 1e-9, "{re} {im}");
+        assert!(
+            (re + 1e-4).abs() < 1e-9 && (im.abs() - 1.0).abs() < 1e-9,
+            "{re} {im}"
+        );
     }
 }
 
@@ -195,7 +216,10 @@ fn carex_2_8_pole_real_part_matches_theory() {
             let rel = (s.max_real_closed_loop - predicted).abs() / predicted.abs();
             assert!(rel < 0.05, "max real part {:.3e}", s.max_real_closed_loop);
         }
-        Err(e) => assert!(matches!(e, LinalgError::NoStabilizingSolution { .. }), "{e:?}"),
+        Err(e) => assert!(
+            matches!(e, LinalgError::NoStabilizingSolution { .. }),
+            "{e:?}"
+        ),
     }
 }
 

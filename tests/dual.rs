@@ -9,7 +9,11 @@ use nalgebra::dmatrix;
 use std::path::Path;
 
 fn intuitive() -> Problem {
-    Problem::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/intuitive.toml"))).unwrap()
+    Problem::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/intuitive.toml"
+    )))
+    .unwrap()
 }
 
 #[test]
@@ -20,12 +24,20 @@ fn intuitive_example_matches_the_sdp_values() {
     let nom = lqr_for(&p).unwrap();
     let r = solve(&p, &nom, 0.01, &DualSettings::default()).unwrap();
     assert_eq!(r.status, Status::Converged);
-    assert!((r.metrics.trace_wv - 0.805505716).abs() < 1e-8 * 0.805505716, "{}", r.metrics.trace_wv);
+    assert!(
+        (r.metrics.trace_wv - 0.805505716).abs() < 1e-8 * 0.805505716,
+        "{}",
+        r.metrics.trace_wv
+    );
     let nu = r.dual_multiplier.unwrap();
     assert!((nu - 8.712).abs() < 1e-3 * 8.712, "nu* = {nu}");
     assert!((r.metrics.lq_excess - 0.01).abs() <= 1e-10 * 0.01 + 1e-15);
     let r = solve(&p, &nom, 0.1, &DualSettings::default()).unwrap();
-    assert!((r.metrics.trace_wv - 0.512694753).abs() < 1e-8, "{}", r.metrics.trace_wv);
+    assert!(
+        (r.metrics.trace_wv - 0.512694753).abs() < 1e-8,
+        "{}",
+        r.metrics.trace_wv
+    );
 }
 
 #[test]
@@ -82,8 +94,14 @@ fn intuitive_example_matches_a_brute_force_search_over_the_gain() {
     }
     let r = solve(&p, &nom, lambda, &DualSettings::default()).unwrap();
     let got = r.metrics.trace_wv;
-    assert!(got <= best * (1.0 + 1e-9), "dual {got} > brute force {best}");
-    assert!((got - best).abs() < 1e-8 * best, "dual {got} vs brute force {best}");
+    assert!(
+        got <= best * (1.0 + 1e-9),
+        "dual {got} > brute force {best}"
+    );
+    assert!(
+        (got - best).abs() < 1e-8 * best,
+        "dual {got} vs brute force {best}"
+    );
 }
 
 #[test]

@@ -85,7 +85,10 @@ pub fn solve(
     let bad = |m: Method| {
         CliError::Input(format!(
             "--method {} does not solve --objective {}",
-            serde_json::to_value(m).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default(),
+            serde_json::to_value(m)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default(),
             match objective {
                 Objective::Trace => "trace",
                 Objective::TraceInverse => "trace-inverse",
@@ -101,7 +104,24 @@ pub fn solve(
             };
             design::trace_dual::solve(problem, nominal, p.lambda, &s)
         }
+        (Objective::Trace, Method::Sdp) => {
+            let s = design::trace_sdp::SdpDesignSettings {
+                epsilon: Some(p.epsilon),
+                ..Default::default()
+            };
+            design::trace_sdp::solve(problem, nominal, p.lambda, &s)
+        }
         (Objective::Trace, m) => return Err(bad(m)),
+        (Objective::TraceInverse, Method::Ccp) => {
+            let d = design::trace_inverse_ccp::CcpSettings::default();
+            let s = design::trace_inverse_ccp::CcpSettings {
+                epsilon: p.epsilon,
+                delta: p.delta,
+                max_iterations: p.max_iterations.unwrap_or(d.max_iterations),
+                ..d
+            };
+            design::trace_inverse_ccp::solve(problem, nominal, p.lambda, &s)
+        }
         (Objective::TraceInverse, m) => return Err(bad(m)),
     };
     result.map_err(|e| match e {
@@ -164,7 +184,11 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         print!("{}", result_text(&r));
         println!(
             "Status: {}",
-            if ok { "certified" } else { "NOT certified (see notes)" }
+            if ok {
+                "certified"
+            } else {
+                "NOT certified (see notes)"
+            }
         );
     }
     Ok(if ok {

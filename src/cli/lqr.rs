@@ -67,7 +67,11 @@ pub fn metrics_text(m: &GainMetrics) -> String {
             format!("{} (eps = {})", opt(m.trace_weps_inv_vinv), table::num(eps)),
         ));
     }
-    let eig: Vec<String> = m.gramian_eigenvalues.iter().map(|v| table::num(*v)).collect();
+    let eig: Vec<String> = m
+        .gramian_eigenvalues
+        .iter()
+        .map(|v| table::num(*v))
+        .collect();
     rows.push(("eig(W)", eig.join(", ")));
     rows.push((
         "eig(A + BK)",
@@ -76,8 +80,14 @@ pub fn metrics_text(m: &GainMetrics) -> String {
     out.push_str(&table::key_values(&rows));
     out.push_str("Evidence:\n");
     out.push_str(&table::key_values(&[
-        ("Riccati residual", format!("{:.2e}", m.evidence.riccati_residual)),
-        ("Lyapunov residual", format!("{:.2e}", m.evidence.lyapunov_residual)),
+        (
+            "Riccati residual",
+            format!("{:.2e}", m.evidence.riccati_residual),
+        ),
+        (
+            "Lyapunov residual",
+            format!("{:.2e}", m.evidence.lyapunov_residual),
+        ),
         (
             "max Re eig(A + BK)",
             format!("{:.4e}", m.evidence.max_real_closed_loop_eigenvalue),

@@ -22,9 +22,7 @@
 //! The root finder is Brent's method on `s = ln nu` for `ln(excess(s)) - ln(lambda)`, which is
 //! nearly linear in `s` (`excess ~ nu^-2` for large `nu`), after an automatic bracket search.
 
-use super::{
-    DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive,
-};
+use super::{DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive};
 use crate::Mat;
 use crate::linalg::{self, LinalgError};
 use crate::lqr::Lqr;
@@ -108,10 +106,7 @@ pub fn solve(
     }
     let qnorm = linalg::spectral_norm(&problem.q);
     let scale = if qnorm > 0.0 { cnorm / qnorm } else { cnorm };
-    let (s_lo, s_hi) = (
-        (scale / settings.range).ln(),
-        (scale * settings.range).ln(),
-    );
+    let (s_lo, s_hi) = ((scale / settings.range).ln(), (scale * settings.range).ln());
     let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
     let eval = |s: f64, solves: &mut usize| -> Result<Point, LinalgError> {
@@ -147,7 +142,11 @@ pub fn solve(
         let mut s = s0;
         loop {
             s -= 2.0;
-            let p = if s < s_lo { None } else { eval(s, &mut solves).ok() };
+            let p = if s < s_lo {
+                None
+            } else {
+                eval(s, &mut solves).ok()
+            };
             match p {
                 Some(p) if f(&p) >= 0.0 => {
                     (a, pa) = (s, p);

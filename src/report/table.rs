@@ -38,7 +38,12 @@ pub fn matrix(m: &Mat, indent: &str) -> String {
 
 /// A titled matrix block.
 pub fn titled_matrix(title: &str, m: &Mat) -> String {
-    format!("{title} ({}x{}):\n{}", m.nrows(), m.ncols(), matrix(m, "  "))
+    format!(
+        "{title} ({}x{}):\n{}",
+        m.nrows(),
+        m.ncols(),
+        matrix(m, "  ")
+    )
 }
 
 /// Key/value lines with the keys padded to a common width.

@@ -1,0 +1,166 @@
+//! Problem 1 by the paper's SDP: Theorem 3, eq. (14), Algorithm 1.
+//!
+//! ```text
+//! min_{X,S,Z}  tr(C S C')
+//! s.t.  A S + B X + S A' + X' B' + V = 0,
+//!       tr(S Q) + tr(Z) <= tr(P* V) + lambda,
+//!       [[Z, R^1/2 X], [X' R^1/2, S]] ⪰ 0,  Z ⪰ 0,  S ⪰ 0,
+//! ```
+//!
+//! then `K = X S^-1` and `P`, `W` from the Lyapunov equations of Problem 1. Every reported metric
+//! is recomputed from `K` by Lyapunov solves, not read off the SDP variables.
+
+use super::{DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive};
+use crate::Mat;
+use crate::linalg;
+use crate::lqr::Lqr;
+use crate::metrics;
+use crate::model::Problem;
+use crate::sdp::{Block, MatExpr, Model, SdpSettings};
+use std::time::Instant;
+
+/// Settings of Algorithm 1.
+#[derive(Debug, Clone)]
+pub struct SdpDesignSettings {
+    /// Conic solver settings (tolerances tighter than Clarabel's defaults).
+    pub sdp: SdpSettings,
+    /// Accept the result when `lambda - tr((P - P*) V) >= -slack_tolerance * (J* + lambda)`.
+    pub slack_tolerance: f64,
+    /// `epsilon` for reporting `tr(W_eps^-1 V^-1)` (optional).
+    pub epsilon: Option<f64>,
+}
+
+impl Default for SdpDesignSettings {
+    fn default() -> Self {
+        Self {
+            sdp: SdpSettings {
+                eps_abs: 1e-10,
+                eps_rel: 1e-10,
+                eps_feas: 1e-10,
+                ..SdpSettings::default()
+            },
+            slack_tolerance: 1e-7,
+            epsilon: None,
+        }
+    }
+}
+
+/// Solve Problem 1 by Algorithm 1. `nominal` is the LQR design of `problem`.
+pub fn solve(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    settings: &SdpDesignSettings,
+) -> Result<DesignResult, DesignError> {
+    check_positive("lambda", lambda)?;
+    let start = Instant::now();
+    let (a, b, c, q, r, v) = (
+        &problem.a, &problem.b, &problem.c, &problem.q, &problem.r, &problem.v,
+    );
+    let (n, m) = (problem.n(), problem.m());
+    let budget = nominal.cost + lambda;
+    let rh = linalg::sym_sqrt(r);
+
+    let build = || -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError> {
+        let mut model = Model::new();
+        let x = model.mat_var(m, n);
+        let s = model.sym_var(n);
+        let z = model.sym_var(m);
+        let (xe, se, ze) = (x.expr(), s.expr(), z.expr());
+        let lyap_eq =
+            a * &se + b * &xe + &se * &a.transpose() + &xe.transpose() * &b.transpose() + v;
+        model.mat_eq_zero(&lyap_eq)?;
+        model.less_eq(se.dot(q) + ze.trace(), budget)?;
+        let rx = &rh * &xe;
+        let rxt = rx.transpose();
+        model.psd(&MatExpr::block(&[
+            &[Block::Expr(&ze), Block::Expr(&rx)],
+            &[Block::Expr(&rxt), Block::Expr(&se)],
+        ]))?;
+        model.psd(&ze)?;
+        model.psd(&se)?;
+        model.minimise((c * &se * &c.transpose()).trace())?;
+        Ok((model, x, s))
+    };
+    // Tight tolerances first; on a non-optimal status retry with Clarabel's default tolerances
+    // and then with stronger static regularisation (the attempts are reported in the notes).
+    let attempts = [
+        settings.sdp.clone(),
+        SdpSettings {
+            eps_abs: settings.sdp.eps_abs.max(1e-8),
+            eps_rel: settings.sdp.eps_rel.max(1e-8),
+            eps_feas: settings.sdp.eps_feas.max(1e-8),
+            ..settings.sdp.clone()
+        },
+        SdpSettings {
+            eps_abs: settings.sdp.eps_abs.max(1e-8),
+            eps_rel: settings.sdp.eps_rel.max(1e-8),
+            eps_feas: settings.sdp.eps_feas.max(1e-8),
+            static_regularization: 1e-6,
+            ..settings.sdp.clone()
+        },
+    ];
+    let mut notes = Vec::new();
+    let mut found = None;
+    let mut last_err = None;
+    let mut total_iterations = 0usize;
+    for (i, st) in attempts.iter().enumerate() {
+        let (model, x, s) = build()?;
+        let sol = model.solve(st)?;
+        total_iterations += sol.iterations as usize;
+        match sol.require_optimal() {
+            Ok(sol) => {
+                if i > 0 {
+                    notes.push(format!(
+                        "Clarabel needed retry {i} (tolerance {:.0e}, static regularisation {:.0e})",
+                        st.eps_rel, st.static_regularization
+                    ));
+                }
+                found = Some((sol, x, s));
+                break;
+            }
+            Err(e) => {
+                notes.push(format!("attempt {}: {e}", i + 1));
+                last_err = Some(e);
+            }
+        }
+    }
+    let Some((sol, x, s)) = found else {
+        return Err(last_err.map_or_else(
+            || DesignError::Failed("Algorithm 1: no attempt ran".into()),
+            DesignError::Sdp,
+        ));
+    };
+    let sv = sol.matrix(&s);
+    let si = linalg::psd::spd_inverse(&sv).ok_or_else(|| {
+        DesignError::Failed("Algorithm 1: the SDP's S is singular, K = X S^-1 undefined".into())
+    })?;
+    let k: Mat = sol.matrix(&x) * si;
+    let met = metrics::evaluate(problem, nominal, &k, settings.epsilon)?;
+    let slack = lambda - met.lq_excess;
+    let mut status = Status::Converged;
+    if slack < -settings.slack_tolerance * budget {
+        status = Status::NotCertified;
+        notes.push(format!(
+            "K = X S^-1 violates the performance constraint: slack {slack:.3e}"
+        ));
+    }
+    Ok(DesignResult {
+        objective: Objective::Trace,
+        method: Method::Sdp,
+        lambda,
+        status,
+        constraint_slack: slack,
+        dual_multiplier: None,
+        solver: SolverInfo {
+            iterations: total_iterations,
+            primal_residual: Some(sol.primal_residual),
+            dual_residual: Some(sol.dual_residual),
+            solve_seconds: start.elapsed().as_secs_f64(),
+            riccati_solves: None,
+        },
+        metrics: met,
+        history: None,
+        notes,
+    })
+}
