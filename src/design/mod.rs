@@ -10,6 +10,7 @@
 //! solves (never read off solver variables), and the evidence.
 
 pub mod trace_dual;
+pub mod trace_sdp;
 
 use crate::metrics::{AnalysisError, GainMetrics};
 use serde::Serialize;
@@ -149,6 +150,9 @@ pub enum DesignError {
     /// A matrix equation failed.
     #[error(transparent)]
     Linalg(#[from] crate::linalg::LinalgError),
+    /// The conic solver failed or returned a non-optimal status.
+    #[error("SDP: {0}")]
+    Sdp(#[from] crate::sdp::SdpError),
     /// The method failed without any usable (feasible) result.
     #[error("{0}")]
     Failed(String),
