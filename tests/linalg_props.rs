@@ -184,3 +184,31 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3, ..ProptestConfig::default() })]
+
+    /// Large CARE (n >= 128: the symmetric Bunch–Kaufman kernel of the sign iteration):
+    /// residual, stabilizing, optimal against a perturbed gain.
+    #[test]
+    fn care_large(seed in any::<u64>(), extra in 0usize..24) {
+        let n = 128 + extra;
+        let m = n / 2;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let a = randn(&mut rng, n, n) / (n as f64).sqrt();
+        let b = randn(&mut rng, n, m);
+        let q = Mat::identity(n, n);
+        let r = random_spd(&mut rng, m);
+        let sol = care(&a, &b, &q, &r).unwrap();
+        prop_assert!(sol.residual <= 1e-10);
+        let rinv = r.clone().try_inverse().unwrap();
+        let k_star = -(&rinv * b.transpose() * &sol.x);
+        prop_assert!(max_real_eigenvalue(&(&a + &b * &k_star)) < 0.0);
+        let d = randn(&mut rng, m, n);
+        let k = &k_star + &d * (1e-2 * k_star.norm() / d.norm());
+        let acl = &a + &b * &k;
+        prop_assume!(max_real_eigenvalue(&acl) < 0.0);
+        let pk = lyap_adjoint(&acl, &(&q + k.transpose() * &r * &k)).unwrap().x;
+        prop_assert!(min_sym_eigenvalue(&(&pk - &sol.x)) >= -1e-9 * sol.x.norm());
+    }
+}

@@ -95,3 +95,19 @@ pub fn as_faer(m: &Mat) -> faer::MatRef<'_, f64> {
 pub fn from_faer(m: faer::MatRef<'_, f64>) -> Mat {
     Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])
 }
+
+/// Copy the strictly lower triangle of a square `faer` matrix onto the upper one, in tiles (a
+/// plain transpose loop strides through memory).
+pub fn mirror_lower(s: &mut faer::Mat<f64>) {
+    const TILE: usize = 64;
+    let nn = s.nrows();
+    for jb in (0..nn).step_by(TILE) {
+        for ib in (jb..nn).step_by(TILE) {
+            for j in jb..(jb + TILE).min(nn) {
+                for i in ib.max(j + 1)..(ib + TILE).min(nn) {
+                    s[(j, i)] = s[(i, j)];
+                }
+            }
+        }
+    }
+}

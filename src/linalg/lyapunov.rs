@@ -281,15 +281,45 @@ impl LyapunovSolver {
 }
 
 impl SignIterates {
-    /// Run the `Q` recursion through the stored iterates and return `X = Q_inf / 2`.
+    /// Run the `Q` recursion through the stored iterates and return `X = Q_inf / 2`. For
+    /// symmetric `Q` only the lower half of `A_k^-1 Q_k A_k^-T` is formed (a quarter fewer flops).
     fn apply(&self, q: faer::MatRef<'_, f64>, symmetric: bool) -> faer::Mat<f64> {
+        use faer::linalg::matmul::triangular::{self, BlockStructure};
+        let n = q.nrows();
+        let par = faer::get_global_parallelism();
         let mut qk = q.to_owned();
+        let mut t = faer::Mat::<f64>::zeros(n, n);
+        let mut m = faer::Mat::<f64>::zeros(n, n);
         for (c, inv) in &self.steps {
-            let t = inv * &qk;
-            let m = &t * inv.transpose();
-            qk = faer::Scale(0.5 * c) * &qk + faer::Scale(0.5 / c) * &m;
+            faer::linalg::matmul::matmul(t.as_mut(), faer::Accum::Replace, inv, &qk, 1.0, par);
             if symmetric {
-                qk = faer::Scale(0.5) * (&qk + qk.transpose());
+                triangular::matmul(
+                    m.as_mut(),
+                    BlockStructure::TriangularLower,
+                    faer::Accum::Replace,
+                    &t,
+                    BlockStructure::Rectangular,
+                    inv.transpose(),
+                    BlockStructure::Rectangular,
+                    1.0,
+                    par,
+                );
+                super::dense::mirror_lower(&mut m);
+            } else {
+                faer::linalg::matmul::matmul(
+                    m.as_mut(),
+                    faer::Accum::Replace,
+                    &t,
+                    inv.transpose(),
+                    1.0,
+                    par,
+                );
+            }
+            let (hc, hic) = (0.5 * c, 0.5 / c);
+            for j in 0..n {
+                for (x, y) in qk.col_as_slice_mut(j).iter_mut().zip(m.col_as_slice(j)) {
+                    *x = hc * *x + hic * y;
+                }
             }
         }
         faer::Scale(0.5) * &qk

@@ -30,7 +30,7 @@ use super::dense::{from_faer, matmul};
 use super::lyapunov::LyapunovSolver;
 use super::{LinalgError, check_finite, check_square, symmetrize};
 use crate::Mat;
-use faer::linalg::solvers::{DenseSolveCore, SolveLstsqCore};
+use faer::linalg::solvers::SolveLstsqCore;
 use std::time::Instant;
 
 /// A stabilizing CARE solution with its evidence.
@@ -64,8 +64,10 @@ pub struct CareSettings {
     pub max_newton_steps: usize,
     /// Accept the solution only when the scaled residual is below this.
     pub residual_tolerance: f64,
-    /// Stop refining once the scaled residual is below this (rounding level).
-    pub target_residual: f64,
+    /// Stop refining once the scaled residual is below this; `None`: the rounding level
+    /// `10 n eps` that a backward-stable solver attains (each further Newton step costs a
+    /// Lyapunov solve for digits that rounding does not support).
+    pub target_residual: Option<f64>,
     /// Scale `X = s Y` to balance the Hamiltonian (module docs, step 1).
     pub scale: bool,
 }
@@ -76,7 +78,7 @@ impl Default for CareSettings {
             max_sign_iterations: 100,
             max_newton_steps: 40,
             residual_tolerance: 1e-10,
-            target_residual: 1e-14,
+            target_residual: None,
             scale: true,
         }
     }
@@ -208,22 +210,19 @@ pub fn care_with(
         1.0
     };
     let (gs, fs, qs) = (&g * s, &f * s.sqrt(), &q / s);
-    let (sign, sign_iterations) = hamiltonian_sign(a, &gs, &qs, settings.max_sign_iterations)?;
-    let y = graph_solution(&sign, n)?;
-    let (y, newton_steps) = newton_refine(a, &fs, &qs, y, settings, false)?;
-    finish(
-        a,
-        b,
-        r,
-        &f,
-        &q,
-        y * s,
-        s,
-        sign_iterations,
-        newton_steps,
-        settings,
-        start,
-    )
+    let attempt = |kernel: SignKernel| -> Result<Care, LinalgError> {
+        let (w, its) = hamiltonian_sign(a, &gs, &qs, settings.max_sign_iterations, kernel)?;
+        let y = graph_solution(&w, n)?;
+        let (y, steps) = newton_refine(a, &fs, &qs, y, settings, false)?;
+        finish(a, b, r, &f, &q, y * s, s, its, steps, settings, start)
+    };
+    if n >= SYMMETRIC_KERNEL_MIN_N {
+        match attempt(SignKernel::Symmetric) {
+            Err(LinalgError::NoStabilizingSolution { .. }) => {}
+            other => return other,
+        }
+    }
+    attempt(SignKernel::Lu)
 }
 
 /// Solve the CARE by Newton–Kleinman with exact line search from a stabilizing guess `x0`
@@ -313,39 +312,181 @@ fn closed_loop(a: &Mat, f: &Mat, x: &Mat) -> Mat {
     a - matmul(f, &matmul(x, f).transpose())
 }
 
-/// Project a `2n x 2n` matrix onto the Hamiltonian matrices `[E, F; G, -E']`, `F = F'`, `G = G'`.
-fn project_hamiltonian(z: &mut faer::Mat<f64>, n: usize) {
-    for j in 0..n {
-        for i in 0..n {
-            let e = 0.5 * (z[(i, j)] - z[(n + j, n + i)]);
-            z[(i, j)] = e;
-            z[(n + j, n + i)] = -e;
-        }
-        for i in 0..j {
-            let f = 0.5 * (z[(i, n + j)] + z[(j, n + i)]);
-            z[(i, n + j)] = f;
-            z[(j, n + i)] = f;
-            let h = 0.5 * (z[(n + i, j)] + z[(n + j, i)]);
-            z[(n + i, j)] = h;
-            z[(n + j, i)] = h;
-        }
-    }
+/// How the sign iteration inverts the symmetric `W = J Z`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum SignKernel {
+    /// LU with partial pivoting, `2N^3` flops: the most robust (it keeps the sign of Hamiltonian
+    /// eigenvalues ~1e-9 ||H|| from the origin, CAREX 2.4 at eps = 1e-9, where Bunch–Kaufman
+    /// loses it).
+    Lu,
+    /// Bunch–Kaufman (rook pivoting), `N^3` flops: ~1.4x faster at n = 1000.
+    Symmetric,
 }
 
-/// Sign of the Hamiltonian `[A, -G; -Q, -A']` by the determinant-scaled Newton iteration.
+/// Order from which the sign iteration uses [`SignKernel::Symmetric`] first.
+const SYMMETRIC_KERNEL_MIN_N: usize = 128;
+
+/// A symmetric inverse in permuted storage: `W^-1(r, c) = s(perm[r], perm[c])`, with
+/// `log|det W|`.
+struct SymInverse {
+    s: faer::Mat<f64>,
+    perm: Vec<usize>,
+    logdet: f64,
+}
+
+/// Inverse (symmetrised) and `log|det W|` by LU; `None` if singular.
+fn lu_inverse(w: &faer::Mat<f64>) -> Option<SymInverse> {
+    use faer::linalg::solvers::DenseSolveCore;
+    let nn = w.nrows();
+    let lu = w.partial_piv_lu();
+    let u = lu.U();
+    let mut logdet = 0.0;
+    for i in 0..nn {
+        let d = u[(i, i)].abs();
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        logdet += d.ln();
+    }
+    let mut s = lu.inverse();
+    for j in 0..nn {
+        for i in j + 1..nn {
+            let v = 0.5 * (s[(i, j)] + s[(j, i)]);
+            s[(i, j)] = v;
+            s[(j, i)] = v;
+        }
+    }
+    Some(SymInverse {
+        s,
+        perm: (0..nn).collect(),
+        logdet,
+    })
+}
+
+/// Inverse of a symmetric (indefinite) matrix from its Bunch–Kaufman factorisation with rook
+/// pivoting, `P W P' = L B L'`; `None` if `W` is singular.
+///
+/// `W^-1 = P' L^-T B^-1 L^-1 P`: the unit-triangular inverse, the block-diagonal scaling and the
+/// triangular product (lower half only) cost `N^3` flops against `2N^3` for an LU-based inverse,
+/// and the result is exactly symmetric. `P` is returned, not applied.
+fn sym_inverse(w: &faer::Mat<f64>) -> Option<SymInverse> {
+    use faer::linalg::cholesky::lblt::factor::{
+        LbltParams, PivotingStrategy, cholesky_in_place, cholesky_in_place_scratch,
+    };
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+    let nn = w.nrows();
+    let par = faer::get_global_parallelism();
+    let mut params: LbltParams = faer::Auto::<f64>::auto();
+    params.pivoting = PivotingStrategy::Rook;
+    let mut l = w.clone();
+    let mut subdiag = faer::diag::Diag::<f64>::zeros(nn);
+    let (mut fwd, mut bwd) = (vec![0usize; nn], vec![0usize; nn]);
+    let mut mem = faer::dyn_stack::MemBuffer::new(cholesky_in_place_scratch::<usize, f64>(
+        nn,
+        par,
+        params.into(),
+    ));
+    cholesky_in_place(
+        l.as_mut(),
+        subdiag.as_mut(),
+        &mut fwd,
+        &mut bwd,
+        par,
+        faer::dyn_stack::MemStack::new(&mut mem),
+        params.into(),
+    );
+    let sd = subdiag.column_vector();
+    // B^-1 blocks `(p, q, r, is_2x2)` and log|det B| (L is unit triangular).
+    let mut binv = vec![(0.0, 0.0, 0.0, false); nn];
+    let mut logdet = 0.0;
+    let mut i = 0;
+    while i < nn {
+        if sd[i] == 0.0 || i + 1 == nn {
+            let d = l[(i, i)];
+            if !(d != 0.0 && d.is_finite()) {
+                return None;
+            }
+            logdet += d.abs().ln();
+            binv[i] = (1.0 / d, 0.0, 0.0, false);
+            i += 1;
+        } else {
+            let (a, b, c) = (l[(i, i)], sd[i], l[(i + 1, i + 1)]);
+            let det = a * c - b * b;
+            if !(det != 0.0 && det.is_finite()) {
+                return None;
+            }
+            logdet += det.abs().ln();
+            binv[i] = (c / det, -b / det, a / det, true);
+            i += 2;
+        }
+    }
+    let mut linv = faer::Mat::<f64>::zeros(nn, nn);
+    faer::linalg::triangular_inverse::invert_unit_lower_triangular(linv.as_mut(), l.as_ref(), par);
+    drop(l);
+    // M = B^-1 L^-1, column by column (L^-1 is unit lower triangular; its stored diagonal and
+    // upper part are not read).
+    let mut m = faer::Mat::<f64>::zeros(nn, nn);
+    for j in 0..nn {
+        let lcol = linv.col_as_slice(j);
+        let mcol = m.col_as_slice_mut(j);
+        let lij = |i: usize| match i.cmp(&j) {
+            std::cmp::Ordering::Less => 0.0,
+            std::cmp::Ordering::Equal => 1.0,
+            std::cmp::Ordering::Greater => lcol[i],
+        };
+        let mut i = if j > 0 && binv[j - 1].3 { j - 1 } else { j };
+        while i < nn {
+            let (p, q, r, two) = binv[i];
+            if two {
+                let (x, y) = (lij(i), lij(i + 1));
+                mcol[i] = p * x + q * y;
+                mcol[i + 1] = q * x + r * y;
+                i += 2;
+            } else {
+                mcol[i] = p * lij(i);
+                i += 1;
+            }
+        }
+    }
+    // S = L^-T M (lower half), then mirrored.
+    let mut s = faer::Mat::<f64>::zeros(nn, nn);
+    matmul(
+        s.as_mut(),
+        BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        linv.transpose(),
+        BlockStructure::UnitTriangularUpper,
+        m.as_ref(),
+        BlockStructure::Rectangular,
+        1.0,
+        par,
+    );
+    super::dense::mirror_lower(&mut s);
+    Some(SymInverse {
+        s,
+        perm: bwd,
+        logdet,
+    })
+}
+
+/// Sign of the Hamiltonian `H = [A, -G; -Q, -A']` by the determinant-scaled Newton iteration,
+/// carried out on the symmetric `W = J H = [-Q, -A'; -A, G]` (`J = [0, I; -I, 0]`): `Z = J^-1 W`
+/// gives `Z^-1 = W^-1 J`, so `W <- (c W + J W^-1 J / c) / 2`, and `W^-1` is symmetric
+/// indefinite. Returns `W_inf = J sign(H)` and the iteration count.
 fn hamiltonian_sign(
     a: &Mat,
     g: &Mat,
     q: &Mat,
     max_iterations: usize,
+    kernel: SignKernel,
 ) -> Result<(faer::Mat<f64>, usize), LinalgError> {
     let n = a.nrows();
     let nn = 2 * n;
-    let mut z = faer::Mat::<f64>::from_fn(nn, nn, |i, j| match (i < n, j < n) {
-        (true, true) => a[(i, j)],
-        (true, false) => -g[(i, j - n)],
-        (false, true) => -q[(i - n, j)],
-        (false, false) => -a[(j - n, i - n)],
+    let mut w = faer::Mat::<f64>::from_fn(nn, nn, |i, j| match (i < n, j < n) {
+        (true, true) => -q[(i, j)],
+        (true, false) => -a[(j - n, i)],
+        (false, true) => -a[(i - n, j)],
+        (false, false) => g[(i - n, j - n)],
     });
     let singular = || LinalgError::NoStabilizingSolution {
         reason: "the Hamiltonian is singular (an eigenvalue at 0: (A, B) not stabilizable or \
@@ -360,43 +501,52 @@ fn hamiltonian_sign(
     let mut iterations = 0;
     for k in 1..=max_iterations {
         iterations = k;
-        let lu = z.partial_piv_lu();
-        let u = lu.U();
-        let mut logdet = 0.0;
-        for i in 0..nn {
-            let d = u[(i, i)].abs();
-            if !(d > 0.0 && d.is_finite()) {
-                return Err(singular());
-            }
-            logdet += d.ln();
+        let inv = match kernel {
+            SignKernel::Lu => lu_inverse(&w),
+            SignKernel::Symmetric => sym_inverse(&w),
         }
+        .ok_or_else(singular)?;
         let c = if scale {
-            (-logdet / nn as f64).exp()
+            (-inv.logdet / nn as f64).exp()
         } else {
             1.0
         };
         if !(c.is_finite() && c > 0.0) {
             return Err(singular());
         }
-        let inv = lu.inverse();
-        let mut next = faer::Scale(0.5 * c) * &z + faer::Scale(0.5 / c) * &inv;
-        project_hamiltonian(&mut next, n);
-        let norm = next.norm_l2();
-        if !norm.is_finite() {
+        // (J M J)(i, j) = sigma(i, j) M(tau(i), tau(j)): tau swaps the halves, sigma = -1 on the
+        // diagonal blocks; with the permuted storage, M(r, c) = s(perm[r], perm[c]).
+        let idx: Vec<usize> = (0..nn)
+            .map(|i| inv.perm[if i < n { i + n } else { i - n }])
+            .collect();
+        let (hc, hic) = (0.5 * c, 0.5 / c);
+        let (mut diff2, mut norm2) = (0.0f64, 0.0f64);
+        for j in 0..nn {
+            let scol = inv.s.col_as_slice(idx[j]);
+            let wcol = w.col_as_slice_mut(j);
+            for (i, wij) in wcol.iter_mut().enumerate() {
+                let sigma = if (i < n) == (j < n) { -hic } else { hic };
+                let v = hc * *wij + sigma * scol[idx[i]];
+                diff2 += (v - *wij) * (v - *wij);
+                norm2 += v * v;
+                *wij = v;
+            }
+        }
+        if !(norm2.is_finite() && diff2.is_finite()) {
             return Err(singular());
         }
-        change = (&next - &z).norm_l2() / norm;
-        z = next;
+        change = (diff2 / norm2).sqrt();
         if change < 1e-2 {
             scale = false;
         }
-        if last || change <= 1e-15 {
+        // Quadratic convergence: the error of the new iterate is ~ change^2, at rounding level
+        // once change <= 1e-10; below 1e-6 one more step gets there. Stagnation of a small
+        // change is the rounding floor.
+        if last || change <= 1e-10 {
             converged = true;
             break;
         }
-        // Quadratic convergence: below 1e-8 the next step reaches rounding level; stagnation of
-        // a small change is the rounding floor.
-        if change < 1e-8 || (prev_change < 1e-4 && change > 0.5 * prev_change) {
+        if change < 1e-6 || (prev_change < 1e-4 && change > 0.5 * prev_change) {
             last = true;
         }
         prev_change = change;
@@ -409,17 +559,27 @@ fn hamiltonian_sign(
             ),
         });
     }
-    Ok((z, iterations))
+    Ok((w, iterations))
 }
 
-/// `X` from the sign matrix: least-squares solution of `[S12; S22 + I] X = -[S11 + I; S21]`.
-fn graph_solution(s: &faer::Mat<f64>, n: usize) -> Result<Mat, LinalgError> {
+/// `X` from `W = J S` (`S = sign(H) = [-W21, -W22; W11, W12]`): the least-squares solution of
+/// `[S12; S22 + I] X = -[S11 + I; S21]`, i.e. `[-W22; W12 + I] X = [W21 - I; -W11]`.
+fn graph_solution(w: &faer::Mat<f64>, n: usize) -> Result<Mat, LinalgError> {
     let nn = 2 * n;
     let lhs = faer::Mat::<f64>::from_fn(nn, n, |i, j| {
-        s[(i, n + j)] + if i == n + j { 1.0 } else { 0.0 }
+        if i < n {
+            -w[(n + i, n + j)]
+        } else {
+            w[(i - n, n + j)] + if i - n == j { 1.0 } else { 0.0 }
+        }
     });
-    let mut rhs =
-        faer::Mat::<f64>::from_fn(nn, n, |i, j| -(s[(i, j)] + if i == j { 1.0 } else { 0.0 }));
+    let mut rhs = faer::Mat::<f64>::from_fn(nn, n, |i, j| {
+        if i < n {
+            w[(n + i, j)] - if i == j { 1.0 } else { 0.0 }
+        } else {
+            -w[(i - n, j)]
+        }
+    });
     let qr = lhs.qr();
     let r = qr.R();
     let (mut rmax, mut rmin) = (0.0f64, f64::INFINITY);
@@ -477,10 +637,14 @@ fn exact_line_search(alpha: f64, beta: f64, gamma: f64) -> f64 {
     best.0
 }
 
-/// Newton–Kleinman steps with exact line search from `x` (module docs, step 4).
+/// Newton–Kleinman steps with exact line search from `x` (module docs, step 4). Each step
+/// factorises the new closed loop: a chord step (reusing an old factorisation) would converge only
+/// linearly, and with the sign-function Lyapunov solver a right-hand side costs as much as the
+/// factorisation.
 ///
-/// `cold`: `x` comes from the caller, so it must be stabilizing and the target must be reached;
-/// otherwise this is refinement of the sign-function solution and stops when progress stalls.
+/// `warm`: `x` comes from the caller ([`care_warm`]), so it must be stabilizing and the
+/// residual tolerance must be reached; otherwise this refines the sign-function solution and
+/// stops when a Newton step no longer gains a factor 2 (the rounding floor).
 fn newton_refine(
     a: &Mat,
     f: &Mat,
@@ -489,37 +653,32 @@ fn newton_refine(
     settings: &CareSettings,
     warm: bool,
 ) -> Result<(Mat, usize), LinalgError> {
+    let n = a.nrows();
+    let target = settings
+        .target_residual
+        .unwrap_or(10.0 * n as f64 * f64::EPSILON);
     let (mut res, mut residual) = residual_parts(a, f, q, &x);
     let mut steps = 0;
-    for k in 0..settings.max_newton_steps {
-        if residual.is_nan() || residual <= settings.target_residual {
+    while steps < settings.max_newton_steps {
+        if residual.is_nan() || residual <= target {
             break;
         }
-        let ac = closed_loop(a, f, &x);
-        let solver = match LyapunovSolver::adjoint(&ac) {
-            Ok(s) => s,
-            Err(e) if warm && k == 0 => return Err(e),
-            Err(_) => break,
-        };
-        if !solver.is_hurwitz() {
-            if warm && k == 0 {
+        let solver = match LyapunovSolver::adjoint(&closed_loop(a, f, &x)) {
+            Ok(s) if s.is_hurwitz() => s,
+            Ok(_) if warm && steps == 0 => {
                 return Err(LinalgError::NoStabilizingSolution {
                     reason: "the initial guess X0 is not stabilizing (A - G X0 is not Hurwitz)"
                         .into(),
                 });
             }
-            break;
-        }
-        let Ok(step) = solver.solve(&res) else {
-            break;
+            Err(e) if warm && steps == 0 => return Err(e),
+            _ => break,
         };
+        let Ok(step) = solver.solve(&res) else { break };
         let nk = symmetrize(&step.x);
         let nf = matmul(&nk, f);
         let v = matmul(&nf, &nf.transpose());
-        let alpha = res.norm_squared();
-        let beta = res.dot(&v);
-        let gamma = v.norm_squared();
-        let t = exact_line_search(alpha, beta, gamma);
+        let t = exact_line_search(res.norm_squared(), res.dot(&v), v.norm_squared());
         let xn = &x + &nk * t;
         let (rn_mat, rn) = residual_parts(a, f, q, &xn);
         if rn.is_nan() || rn >= residual {
@@ -530,7 +689,6 @@ fn newton_refine(
         res = rn_mat;
         residual = rn;
         steps += 1;
-        // Refinement of an already accurate solution: stop when Newton no longer gains much.
         if !warm && ratio > 0.5 {
             break;
         }
@@ -616,6 +774,34 @@ mod tests {
             matches!(e, LinalgError::NoStabilizingSolution { .. }),
             "{e:?}"
         );
+    }
+
+    /// Both inversion kernels of the sign iteration give the same stabilizing solution.
+    #[test]
+    fn sign_kernels_agree() {
+        use rand::{Rng, SeedableRng};
+        let n = SYMMETRIC_KERNEL_MIN_N + 2;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut randn = |r, c| {
+            Mat::from_fn(r, c, |_, _| {
+                rng.sample::<f64, _>(rand_distr::StandardNormal)
+            })
+        };
+        let a = randn(n, n) / (n as f64).sqrt();
+        let b = randn(n, n / 3);
+        let q = Mat::identity(n, n);
+        let Problem { g, f, .. } = validate(&a, &b, &q, &Mat::identity(n / 3, n / 3)).unwrap();
+        let x: Vec<Mat> = [SignKernel::Lu, SignKernel::Symmetric]
+            .iter()
+            .map(|&k| {
+                let (w, _) = hamiltonian_sign(&a, &g, &q, 100, k).unwrap();
+                graph_solution(&w, n).unwrap()
+            })
+            .collect();
+        assert!((&x[0] - &x[1]).norm() < 1e-10 * x[0].norm());
+        assert!(residual_parts(&a, &f, &q, &x[1]).1 < 1e-12);
+        let s = care(&a, &b, &q, &Mat::identity(n / 3, n / 3)).unwrap();
+        assert!((&s.x - &x[0]).norm() < 1e-10 * x[0].norm());
     }
 
     #[test]
