@@ -5,8 +5,23 @@ use crate::model::Problem;
 use std::path::Path;
 
 /// Load and validate a problem file (errors are exit code 2).
+///
+/// When `(A, B)` is stabilizable but not controllable (the paper assumes controllable), a note
+/// naming the uncontrollable eigenvalues goes to stderr.
 pub fn load_problem(path: &Path) -> Result<Problem, CliError> {
-    Ok(Problem::load(path)?)
+    let problem = Problem::load(path)?;
+    if let crate::model::Controllability::StabilizableOnly {
+        uncontrollable_eigenvalues,
+    } = problem.controllability()
+    {
+        eprintln!(
+            "note: {}: (A, B) is stabilizable but not controllable (the paper assumes \
+             controllable); uncontrollable stable eigenvalues: {}",
+            path.display(),
+            crate::report::table::complex_list(uncontrollable_eigenvalues)
+        );
+    }
+    Ok(problem)
 }
 
 /// A design parameter from the flag, else the file's `[design]` table, else `default`;
