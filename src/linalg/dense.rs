@@ -63,8 +63,7 @@ pub fn inverse(m: &Mat) -> Option<Mat> {
         return None;
     }
     let inv = if n > FAER_THRESHOLD {
-        use faer::linalg::solvers::DenseSolveCore;
-        from_faer(as_faer(m).partial_piv_lu().inverse().as_ref())
+        from_faer(lu_inverse(as_faer(m))?.0.as_ref())
     } else {
         m.clone().try_inverse()?
     };
@@ -110,4 +109,53 @@ pub fn mirror_lower(s: &mut faer::Mat<f64>) {
             }
         }
     }
+}
+
+/// Order below which `faer` kernels run sequentially: on small operands rayon's task overhead,
+/// and contention on a busy 2-core machine, cost more than the parallel speed-up (measured 3x on
+/// a 100 x 100 sign iteration).
+pub const PAR_MIN_N: usize = 192;
+
+/// Parallelism for a `faer` kernel on operands of order `n` (see [`PAR_MIN_N`]).
+pub fn par_for(n: usize) -> faer::Par {
+    if n < PAR_MIN_N {
+        faer::Par::Seq
+    } else {
+        faer::get_global_parallelism()
+    }
+}
+
+/// Inverse of a square matrix by `faer`'s LU with partial pivoting, with `log|det|`; `None` when
+/// a pivot is zero or the result is not finite.
+pub fn lu_inverse(m: faer::MatRef<'_, f64>) -> Option<(faer::Mat<f64>, f64)> {
+    use faer::linalg::lu::partial_pivoting::{factor, inverse};
+    let n = m.nrows();
+    let par = par_for(n);
+    let mut lu = m.to_owned();
+    let (mut fwd, mut bwd) = (vec![0usize; n], vec![0usize; n]);
+    let mut mem = faer::dyn_stack::MemBuffer::new(
+        factor::lu_in_place_scratch::<usize, f64>(n, n, par, Default::default())
+            .or(inverse::inverse_scratch::<usize, f64>(n, par)),
+    );
+    let stack = faer::dyn_stack::MemStack::new(&mut mem);
+    let (_, perm) = factor::lu_in_place(
+        lu.as_mut(),
+        &mut fwd,
+        &mut bwd,
+        par,
+        stack,
+        Default::default(),
+    );
+    let mut logdet = 0.0;
+    for i in 0..n {
+        let d = lu[(i, i)].abs();
+        if !(d > 0.0 && d.is_finite()) {
+            return None;
+        }
+        logdet += d.ln();
+    }
+    let mut out = faer::Mat::<f64>::zeros(n, n);
+    inverse::inverse(out.as_mut(), lu.as_ref(), lu.as_ref(), perm, par, stack);
+    let finite = (0..n).all(|j| out.col_as_slice(j).iter().all(|v| v.is_finite()));
+    finite.then_some((out, logdet))
 }

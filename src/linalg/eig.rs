@@ -36,8 +36,7 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
         return None;
     }
     let mut out: Vec<(f64, f64)> = if m.nrows() >= FAER_EIG_MIN_N {
-        let ev = super::dense::as_faer(m).eigenvalues().ok()?;
-        ev.iter().map(|c| (c.re, c.im)).collect()
+        faer_eigenvalues(m)?
     } else {
         let cap = 100 * m.nrows().max(10);
         let schur = m.clone().try_schur(f64::EPSILON, cap)?;
@@ -58,4 +57,34 @@ pub fn max_real_eigenvalue(m: &Mat) -> f64 {
         Some(ev) => ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max),
         None => f64::INFINITY,
     }
+}
+
+/// Eigenvalues by `faer` (Hessenberg reduction and multishift QR, no eigenvectors), with the
+/// parallelism chosen by size ([`super::dense::par_for`]).
+fn faer_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
+    use faer::linalg::evd::{self, ComputeEigenvectors};
+    let n = m.nrows();
+    let par = super::dense::par_for(n);
+    let mut re = faer::diag::Diag::<f64>::zeros(n);
+    let mut im = faer::diag::Diag::<f64>::zeros(n);
+    let mut mem = faer::dyn_stack::MemBuffer::new(evd::evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::No,
+        par,
+        Default::default(),
+    ));
+    evd::evd_real(
+        super::dense::as_faer(m),
+        re.as_mut(),
+        im.as_mut(),
+        None,
+        None,
+        par,
+        faer::dyn_stack::MemStack::new(&mut mem),
+        Default::default(),
+    )
+    .ok()?;
+    let (re, im) = (re.column_vector(), im.column_vector());
+    Some((0..n).map(|i| (re[i], im[i])).collect())
 }

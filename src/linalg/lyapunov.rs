@@ -26,7 +26,6 @@
 use super::dense::{as_faer, from_faer};
 use super::{LinalgError, check_finite, check_square};
 use crate::Mat;
-use faer::linalg::solvers::DenseSolveCore;
 use std::sync::OnceLock;
 
 /// Smallest order at which a Hurwitz `A` is solved by the sign function (below it the Schur
@@ -286,7 +285,7 @@ impl SignIterates {
     fn apply(&self, q: faer::MatRef<'_, f64>, symmetric: bool) -> faer::Mat<f64> {
         use faer::linalg::matmul::triangular::{self, BlockStructure};
         let n = q.nrows();
-        let par = faer::get_global_parallelism();
+        let par = super::dense::par_for(n);
         let mut qk = q.to_owned();
         let mut t = faer::Mat::<f64>::zeros(n, n);
         let mut m = faer::Mat::<f64>::zeros(n, n);
@@ -353,16 +352,7 @@ fn sign_iterates(a: &Mat) -> Option<SignIterates> {
     let mut prev_dist = f64::INFINITY;
     let mut last = false;
     for _ in 0..SIGN_MAX_ITERATIONS {
-        let lu = ak.partial_piv_lu();
-        let u = lu.U();
-        let mut logdet = 0.0;
-        for i in 0..n {
-            let d = u[(i, i)].abs();
-            if !(d > 0.0 && d.is_finite()) {
-                return None;
-            }
-            logdet += d.ln();
-        }
+        let (inv, logdet) = super::dense::lu_inverse(ak.as_ref())?;
         let c = if scale {
             (-logdet / n as f64).exp()
         } else {
@@ -371,7 +361,6 @@ fn sign_iterates(a: &Mat) -> Option<SignIterates> {
         if !(c.is_finite() && c > 0.0) {
             return None;
         }
-        let inv = lu.inverse();
         let next = faer::Scale(0.5 * c) * &ak + faer::Scale(0.5 / c) * &inv;
         if !next.norm_l2().is_finite() {
             return None;

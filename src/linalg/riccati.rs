@@ -7,11 +7,12 @@
 //!    The scaled residual below is invariant under this scaling.
 //! 2. **Matrix sign function** of the Hamiltonian `H = [A, -G; -Q, -A']` by the Newton iteration
 //!    `Z <- (c Z + (c Z)^-1) / 2` with determinant scaling `c = |det Z|^(-1/2n)` (Byers 1987;
-//!    `log|det Z|` comes free from the LU factors). It yields the stable invariant subspace
+//!    `log|det Z|` comes free from the factorisation). It yields the stable invariant subspace
 //!    without eigenvalue reordering (which neither `nalgebra` nor `faer` offers, so Laub's Schur
-//!    method is out of reach) and it is all LU inverses, which `faer` runs blocked and in
-//!    parallel. Each iterate is projected back onto the Hamiltonian matrices (`J Z` symmetric),
-//!    as exact arithmetic would keep it. The iteration fails to converge exactly when `H` has
+//!    method is out of reach), and it is all dense inverses, which `faer` runs blocked and in
+//!    parallel. The iteration runs on the symmetric `W = J Z` (`hamiltonian_sign`), so every
+//!    iterate stays exactly Hamiltonian and large problems can use a symmetric indefinite
+//!    inverse at half the flops of LU (`SignKernel`). It fails to converge exactly when `H` has
 //!    eigenvalues on the imaginary axis, i.e. when no stabilizing solution exists.
 //! 3. **Subspace to X**: the least-squares solution of `[S12; S22 + I] X = -[S11 + I; S21]` (QR),
 //!    symmetrised.
@@ -19,12 +20,17 @@
 //!    correction `N` solves `(A - GX)'N + N(A - GX) + Res(X) = 0` (one Lyapunov solve); the step
 //!    `X + tN` minimises `||Res(X + tN)||_F = ||(1 - t) Res(X) - t^2 N G N||_F` over `t in [0, 2]`,
 //!    which keeps the iteration convergent where plain Newton overshoots (poorly conditioned
-//!    problems, and [`care_warm`] from a far-away stabilizing guess).
+//!    problems, and [`care_warm`] from a far-away stabilizing guess). Refinement stops at the
+//!    rounding level `10 n eps` ([`CareSettings::target_residual`]).
 //! 5. **Certification**: a result is returned only if `A - GX` is Hurwitz and the scaled residual
 //!    is below [`CareSettings::residual_tolerance`]; otherwise a typed error.
 //!
 //! The scaled residual `||Res||_F / (||A'X||_F + ||XA||_F + ||XGX||_F + ||Q||_F)` stays meaningful
-//! for badly scaled problems (the plain `||Res|| / ||X||` does not, CAREX 2.6).
+//! for badly scaled problems (the plain `||Res|| / ||X||` does not, CAREX 2.6); `XGX` is evaluated
+//! through the factor of `G` (`residual_parts`).
+//!
+//! Cost at n = 1000 (m = 500): ~7 sign iterations on the 2000 x 2000 `W`, each one symmetric
+//! indefinite inverse (~N^3 flops); see `benches/linalg.rs`.
 
 use super::dense::{from_faer, matmul};
 use super::lyapunov::LyapunovSolver;
@@ -336,19 +342,8 @@ struct SymInverse {
 
 /// Inverse (symmetrised) and `log|det W|` by LU; `None` if singular.
 fn lu_inverse(w: &faer::Mat<f64>) -> Option<SymInverse> {
-    use faer::linalg::solvers::DenseSolveCore;
     let nn = w.nrows();
-    let lu = w.partial_piv_lu();
-    let u = lu.U();
-    let mut logdet = 0.0;
-    for i in 0..nn {
-        let d = u[(i, i)].abs();
-        if !(d > 0.0 && d.is_finite()) {
-            return None;
-        }
-        logdet += d.ln();
-    }
-    let mut s = lu.inverse();
+    let (mut s, logdet) = super::dense::lu_inverse(w.as_ref())?;
     for j in 0..nn {
         for i in j + 1..nn {
             let v = 0.5 * (s[(i, j)] + s[(j, i)]);
@@ -375,7 +370,7 @@ fn sym_inverse(w: &faer::Mat<f64>) -> Option<SymInverse> {
     };
     use faer::linalg::matmul::triangular::{BlockStructure, matmul};
     let nn = w.nrows();
-    let par = faer::get_global_parallelism();
+    let par = super::dense::par_for(nn);
     let mut params: LbltParams = faer::Auto::<f64>::auto();
     params.pivoting = PivotingStrategy::Rook;
     let mut l = w.clone();
@@ -580,22 +575,37 @@ fn graph_solution(w: &faer::Mat<f64>, n: usize) -> Result<Mat, LinalgError> {
             -w[(i - n, j)]
         }
     });
-    let qr = lhs.qr();
-    let r = qr.R();
-    let (mut rmax, mut rmin) = (0.0f64, f64::INFINITY);
-    for i in 0..n {
-        rmax = rmax.max(r[(i, i)].abs());
-        rmin = rmin.min(r[(i, i)].abs());
-    }
-    if rmin.is_nan() || rmin <= 4.0 * f64::EPSILON * rmax {
-        return Err(LinalgError::NoStabilizingSolution {
-            reason: "the stable invariant subspace has no graph form (X would be unbounded: \
-                     (A, B) is not stabilizable)"
-                .into(),
-        });
-    }
-    qr.solve_lstsq_in_place_with_conj(faer::Conj::No, rhs.as_mut());
-    let x = from_faer(rhs.as_ref().subrows(0, n));
+    let no_graph = || LinalgError::NoStabilizingSolution {
+        reason: "the stable invariant subspace has no graph form (X would be unbounded: (A, B) \
+                 is not stabilizable)"
+            .into(),
+    };
+    let rank_ok = |diag: &mut dyn Iterator<Item = f64>| {
+        let (mut rmax, mut rmin) = (0.0f64, f64::INFINITY);
+        for d in diag {
+            rmax = rmax.max(d.abs());
+            rmin = rmin.min(d.abs());
+        }
+        !rmin.is_nan() && rmin > 4.0 * f64::EPSILON * rmax
+    };
+    let x = if nn < super::dense::PAR_MIN_N {
+        // Small: nalgebra's sequential QR (faer's would spawn rayon tasks).
+        let qr = from_faer(lhs.as_ref()).qr();
+        let r = qr.r();
+        if !rank_ok(&mut (0..n).map(|i| r[(i, i)])) {
+            return Err(no_graph());
+        }
+        let qt_rhs = qr.q().transpose() * from_faer(rhs.as_ref());
+        r.solve_upper_triangular(&qt_rhs).ok_or_else(no_graph)?
+    } else {
+        let qr = lhs.qr();
+        let r = qr.R();
+        if !rank_ok(&mut (0..n).map(|i| r[(i, i)])) {
+            return Err(no_graph());
+        }
+        qr.solve_lstsq_in_place_with_conj(faer::Conj::No, rhs.as_mut());
+        from_faer(rhs.as_ref().subrows(0, n))
+    };
     Ok(symmetrize(&x))
 }
 
