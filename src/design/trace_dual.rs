@@ -61,20 +61,40 @@ struct Point {
     nu: f64,
     k: Mat,
     excess: f64,
+    /// The CARE solution `X_nu`, a warm start for nearby multipliers.
+    x: Mat,
 }
 
 /// `K_nu = LQR(A, B, Q + C'C/nu, R)` in the paper's convention, and its excess `tr(P~ V)`.
-fn evaluate_nu(problem: &Problem, nominal: &Lqr, nu: f64) -> Result<Point, LinalgError> {
+///
+/// `warm` is the CARE solution at another multiplier: `G = B R^-1 B'` does not depend on `nu`,
+/// so its gain is stabilizing for every `nu` and Newton–Kleinman from it (a few Lyapunov
+/// solves) replaces the sign-function iteration; on any failure the cold solver is used.
+fn evaluate_nu(
+    problem: &Problem,
+    nominal: &Lqr,
+    nu: f64,
+    warm: Option<&Mat>,
+) -> Result<Point, LinalgError> {
     let ctc = problem.c.transpose() * &problem.c;
     let qn = &problem.q + ctc / nu;
-    let sol = linalg::care(&problem.a, &problem.b, &qn, &problem.r)?;
+    let (a, b, r) = (&problem.a, &problem.b, &problem.r);
+    let sol = match warm.map(|x0| linalg::riccati::care_warm(a, b, &qn, r, x0)) {
+        Some(Ok(sol)) => sol,
+        _ => linalg::care(a, b, &qn, r)?,
+    };
     let k = -sol.gain;
     let m = &problem.a + &problem.b * &k;
     let kt = &k - &nominal.k;
     let rhs = linalg::symmetrize(&(kt.transpose() * &problem.r * &kt));
     let pt = linalg::lyap_adjoint(&m, &rhs)?;
     let excess = (&pt.x * &problem.v).trace();
-    Ok(Point { nu, k, excess })
+    Ok(Point {
+        nu,
+        k,
+        excess,
+        x: sol.x,
+    })
 }
 
 /// Solve Problem 1 by the dual search. `nominal` is the LQR design of `problem`.
@@ -109,9 +129,17 @@ pub fn solve(
     let (s_lo, s_hi) = ((scale / settings.range).ln(), (scale * settings.range).ln());
     let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
-    let eval = |s: f64, solves: &mut usize| -> Result<Point, LinalgError> {
+    // Warm starts: the CARE solution at the nearest multiplier evaluated so far.
+    let mut seen: Vec<(f64, Mat)> = Vec::new();
+    let mut eval = |s: f64, solves: &mut usize| -> Result<Point, LinalgError> {
         *solves += 1;
-        evaluate_nu(problem, nominal, s.exp())
+        let warm = seen
+            .iter()
+            .min_by(|x, y| (x.0 - s).abs().total_cmp(&(y.0 - s).abs()))
+            .map(|(_, x)| x);
+        let p = evaluate_nu(problem, nominal, s.exp(), warm)?;
+        seen.push((s, p.x.clone()));
+        Ok(p)
     };
 
     // Bracket: f decreasing in s; need f(a) >= 0 >= f(b).
