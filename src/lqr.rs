@@ -22,6 +22,7 @@ pub struct Lqr {
 pub fn lqr(a: &Mat, b: &Mat, q: &Mat, r: &Mat, v: &Mat) -> Result<Lqr, LinalgError> {
     let sol = linalg::care(a, b, q, r)?;
     linalg::check_square(v, a.nrows(), "V")?;
+    linalg::check_finite(v, "V")?;
     let cost = (&sol.x * v).trace();
     Ok(Lqr {
         k: -&sol.gain,

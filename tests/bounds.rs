@@ -110,7 +110,18 @@ fn check_feasible_gain(p: &Problem, l: &Lqr, b: &Bounds, k: &Mat, lambda: f64, w
 /// Problem 2 through the CLI's dispatcher: the gradient method, else the CCP; `None` while
 /// neither is available.
 fn problem2(p: &Problem, l: &Lqr, lambda: f64, eps: f64) -> Option<(Method, Mat)> {
-    for method in [Method::Gradient, Method::Ccp] {
+    problem2_with(p, l, lambda, eps, &[Method::Gradient, Method::Ccp])
+}
+
+/// Problem 2 by the first available of `methods`.
+fn problem2_with(
+    p: &Problem,
+    l: &Lqr,
+    lambda: f64,
+    eps: f64,
+    methods: &[Method],
+) -> Option<(Method, Mat)> {
+    for &method in methods {
         let params = Params {
             lambda,
             epsilon: eps,
@@ -433,6 +444,36 @@ fn examples_at_ten_lambdas() {
             p2.iter().filter(|x| **x).count()
         );
     }
+}
+
+#[test]
+fn algorithm2_ccp_designs_satisfy_the_bounds_on_the_intuitive_example() {
+    // The paper's Algorithm 2 itself (when available), including lambda < lambda* where
+    // Theorem 2.2 is finite.
+    let (p, l) = load("examples/intuitive.toml");
+    let eps = p.design.epsilon.unwrap();
+    let bd = Bounds::new(&p, &l, eps).unwrap();
+    let lambdas = [0.5 * bd.lambda_star, 1e-3, 1e-2];
+    let done: Vec<bool> = lambdas
+        .par_iter()
+        .map(
+            |&lambda| match problem2_with(&p, &l, lambda, eps, &[Method::Ccp]) {
+                Some((_, k)) => {
+                    let e = bounds::lq_excess(&p, &l, &k).unwrap();
+                    assert!(e <= lambda * (1.0 + 1e-6), "CCP excess {e} > {lambda}");
+                    let finite = check_feasible_gain(&p, &l, &bd, &k, lambda.max(e), "CCP");
+                    assert_eq!(finite, lambda < bd.lambda_star);
+                    true
+                }
+                None => false,
+            },
+        )
+        .collect();
+    eprintln!(
+        "CCP checked at {} of {} lambdas",
+        done.iter().filter(|d| **d).count(),
+        lambdas.len()
+    );
 }
 
 // ---------------------------------------------------------------------------------------------

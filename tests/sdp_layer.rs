@@ -176,7 +176,11 @@ fn schur_complement_gives_least_squares() {
     let fm = random_matrix(m, n, 7);
     let g = random_matrix(m, 1, 8);
     let ftf = fm.transpose() * &fm;
-    let xls = ftf.clone().cholesky().unwrap().solve(&(fm.transpose() * &g));
+    let xls = ftf
+        .clone()
+        .cholesky()
+        .unwrap()
+        .solve(&(fm.transpose() * &g));
     let tls = (&fm * &xls - &g).norm_squared();
 
     let mut model = Model::new();
@@ -197,7 +201,11 @@ fn schur_complement_gives_least_squares() {
         .unwrap()
         .require_optimal()
         .unwrap();
-    assert!(rel_err(sol.value(&t), tls) < 1e-6, "{} vs {tls}", sol.value(&t));
+    assert!(
+        rel_err(sol.value(&t), tls) < 1e-6,
+        "{} vs {tls}",
+        sol.value(&t)
+    );
     assert!((sol.matrix(&x) - &xls).norm() < 1e-5 * xls.norm());
 }
 
@@ -264,7 +272,8 @@ fn algorithm1_sdp_on_the_intuitive_example() {
     let s = model.sym_var(n);
     let z = model.sym_var(m);
     let (xe, se, ze) = (x.expr(), s.expr(), z.expr());
-    let lyap_eq = &a * &se + &b * &xe + &se * &a.transpose() + &xe.transpose() * &b.transpose() + &v;
+    let lyap_eq =
+        &a * &se + &b * &xe + &se * &a.transpose() + &xe.transpose() * &b.transpose() + &v;
     model.mat_eq_zero(&lyap_eq).unwrap();
     model.less_eq(se.dot(&q) + ze.trace(), budget).unwrap();
     let rx = &rh * &xe;
@@ -300,6 +309,8 @@ fn algorithm1_sdp_on_the_intuitive_example() {
     assert!((&s2 - &sv).norm() < 1e-5 * sv.norm());
     let w = lyap_adjoint(&acl, &(c.transpose() * &c)).unwrap().x;
     assert!(rel_err((&w * &v).trace(), want) < 1e-5);
-    let p = lyap_adjoint(&acl, &(&q + k.transpose() * &r * &k)).unwrap().x;
+    let p = lyap_adjoint(&acl, &(&q + k.transpose() * &r * &k))
+        .unwrap()
+        .x;
     assert!(((&p - &pstar) * &v).trace() <= lambda * (1.0 + 1e-4));
 }

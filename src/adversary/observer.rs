@@ -132,15 +132,12 @@ impl SinusoidNoise {
     pub fn eval(&self, t: f64) -> Vector {
         Vector::from_iterator(
             self.sensors(),
-            self.frequencies
-                .iter()
-                .zip(&self.phases)
-                .map(|(f, ph)| {
-                    f.iter()
-                        .zip(ph)
-                        .map(|(&fk, &pk)| self.magnitude * (2.0 * PI * fk * t + pk).sin())
-                        .sum::<f64>()
-                }),
+            self.frequencies.iter().zip(&self.phases).map(|(f, ph)| {
+                f.iter()
+                    .zip(ph)
+                    .map(|(&fk, &pk)| self.magnitude * (2.0 * PI * fk * t + pk).sin())
+                    .sum::<f64>()
+            }),
         )
     }
 }

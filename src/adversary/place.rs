@@ -32,7 +32,6 @@
 //! [`ackermann`] is the closed-form single-input formula, kept as an independent cross-check.
 
 use crate::Mat;
-use crate::linalg::closed_loop_eigenvalues;
 use nalgebra::{Complex, ComplexField, DMatrix, DVector};
 
 type C64 = Complex<f64>;
@@ -104,9 +103,12 @@ pub enum PlaceError {
     /// The closed-loop eigenvector matrix is singular to working precision.
     #[error("the closed-loop eigenvector matrix is singular; the poles cannot be placed reliably")]
     SingularEigenvectors,
-    /// An eigenvalue computation did not converge.
-    #[error("eigenvalue computation did not converge")]
-    Eigenvalues,
+    /// An eigenvalue or singular-value iteration did not converge.
+    #[error("{what} did not converge")]
+    NotConverged {
+        /// Which computation.
+        what: &'static str,
+    },
 }
 
 /// Settings of [`place_with`] / [`place_observer_with`].
@@ -221,7 +223,13 @@ pub fn place_observer_with(
             got: format!("{} columns", c.ncols()),
         });
     }
-    let mut p = place_impl(&a.transpose(), &c.transpose(), poles, settings, Role::Observer)?;
+    let mut p = place_impl(
+        &a.transpose(),
+        &c.transpose(),
+        poles,
+        settings,
+        Role::Observer,
+    )?;
     p.gain = p.gain.transpose();
     Ok(p)
 }
@@ -296,7 +304,9 @@ pub fn ackermann(a: &Mat, b: &Mat, poles: &[(f64, f64)]) -> Result<Mat, PlaceErr
 }
 
 fn controllability_rank(w: &Mat, tol: f64) -> usize {
-    let sv = w.clone().svd(false, false).singular_values;
+    let Some(sv) = singular_values(w) else {
+        return 0;
+    };
     let smax = sv.iter().cloned().fold(0.0, f64::max);
     sv.iter().filter(|&&s| s > tol * smax).count()
 }
@@ -386,11 +396,7 @@ fn group_poles(poles: &[(f64, f64)], tol: f64) -> Result<Vec<Group>, PlaceError>
     }
     let mut groups = Vec::new();
     reals.sort_by(f64::total_cmp);
-    cluster(
-        reals.iter().map(|&r| (r, 0.0)).collect(),
-        tol,
-        &mut groups,
-    );
+    cluster(reals.iter().map(|&r| (r, 0.0)).collect(), tol, &mut groups);
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.total_cmp(&y.1)));
     cluster(pairs, tol, &mut groups);
     Ok(groups)
@@ -423,7 +429,7 @@ fn cluster(values: Vec<(f64, f64)>, tol: f64, out: &mut Vec<Group>) {
 }
 
 /// Full `n x n` left singular basis of `b` (n x m) and its singular values (descending).
-fn full_left_svd(b: &Mat) -> (Mat, Vec<f64>) {
+fn full_left_svd(b: &Mat) -> Result<(Mat, Vec<f64>), PlaceError> {
     let n = b.nrows();
     let m = b.ncols();
     let padded = if m >= n {
@@ -433,10 +439,71 @@ fn full_left_svd(b: &Mat) -> (Mat, Vec<f64>) {
         p.view_mut((0, 0), (n, m)).copy_from(b);
         p
     };
-    let svd = padded.svd(true, false);
+    let svd = padded
+        .try_svd(true, false, f64::EPSILON, MAX_SWEEPS)
+        .ok_or(PlaceError::NotConverged { what: "SVD of B" })?;
     let sv: Vec<f64> = svd.singular_values.iter().take(m.min(n)).cloned().collect();
-    let u = svd.u.unwrap_or_else(|| Mat::identity(n, n));
-    (u, sv)
+    let u = svd.u.ok_or(PlaceError::NotConverged { what: "SVD of B" })?;
+    Ok((u, sv))
+}
+
+/// Iteration cap of the SVD / eigenvalue iterations (they converge in a few sweeps per
+/// eigenvalue; the cap only turns a pathological non-convergence into an error).
+const MAX_SWEEPS: usize = 10_000;
+
+fn singular_values(m: &Mat) -> Option<DVector<f64>> {
+    m.clone()
+        .try_svd(false, false, f64::EPSILON, MAX_SWEEPS)
+        .map(|s| s.singular_values)
+}
+
+/// Eigenvalues `(re, im)` of a real matrix, sorted by real then imaginary part.
+///
+/// nalgebra's real Schur iteration has no exceptional shifts and can cycle forever on some
+/// matrices with repeated eigenvalues (e.g. a closed loop with a triple pole), so the number of
+/// QR steps is bounded and on failure the transpose and two orthogonally similar matrices (same
+/// spectrum) are tried, then the same with a looser deflation threshold, and finally faer's
+/// eigenvalue solver.
+pub(crate) fn eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
+    let n = m.nrows();
+    if n == 0 {
+        return Some(Vec::new());
+    }
+    if !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let limit = 100 * n + 1000;
+    let householder = |v: DVector<f64>| {
+        let v = v.normalize();
+        Mat::identity(n, n) - &v * v.transpose() * 2.0
+    };
+    let h1 = householder(DVector::from_fn(n, |i, _| (i + 1) as f64));
+    let h2 = householder(DVector::from_fn(
+        n,
+        |i, _| if i % 2 == 0 { 1.0 } else { -0.5 },
+    ));
+    let candidates = [m.clone(), m.transpose(), &h1 * m * &h1, &h2 * m * &h2];
+    // A slightly larger deflation threshold (still a backward error of ~1e-14) helps too.
+    for eps in [1.0, 16.0, 256.0].map(|k| k * f64::EPSILON) {
+        for c in &candidates {
+            let Some(schur) = c.clone().try_schur(eps, limit) else {
+                continue;
+            };
+            let mut out: Vec<(f64, f64)> = schur
+                .complex_eigenvalues()
+                .iter()
+                .map(|z| (z.re, z.im))
+                .collect();
+            out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            return Some(out);
+        }
+    }
+    // Last resort: faer's QR algorithm (LAPACK-style, with exceptional shifts).
+    let fm = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
+    let ev = fm.eigenvalues().ok()?;
+    let mut out: Vec<(f64, f64)> = ev.iter().map(|z| (z.re, z.im)).collect();
+    out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    Some(out)
 }
 
 /// Min-norm solver and null space of a full-row-rank `(n - r) x n` matrix `N` (generic over
@@ -453,29 +520,37 @@ struct NullSolver<T: ComplexField<RealField = f64>> {
 }
 
 impl<T: ComplexField<RealField = f64>> NullSolver<T> {
-    fn new(nmat: DMatrix<T>, n: usize) -> Self {
+    fn new(nmat: DMatrix<T>, n: usize) -> Result<Self, PlaceError> {
         let k = nmat.nrows(); // n - r
         let r = n - k;
         if k == 0 {
-            return Self {
+            return Ok(Self {
                 basis: DMatrix::identity(n, n),
                 u: DMatrix::zeros(0, 0),
                 v: DMatrix::zeros(n, 0),
                 sigma: Vec::new(),
-            };
+            });
         }
         let mut padded = DMatrix::<T>::zeros(n, n);
         padded.view_mut((0, 0), (k, n)).copy_from(&nmat);
-        let svd = padded.svd(true, true);
-        let vt = svd.v_t.unwrap_or_else(|| DMatrix::identity(n, n));
-        let u = svd.u.unwrap_or_else(|| DMatrix::identity(n, n));
+        let svd = padded.try_svd(true, true, f64::EPSILON, MAX_SWEEPS).ok_or(
+            PlaceError::NotConverged {
+                what: "SVD for the eigenvector spaces",
+            },
+        )?;
+        let vt = svd.v_t.ok_or(PlaceError::NotConverged {
+            what: "SVD for the eigenvector spaces",
+        })?;
+        let u = svd.u.ok_or(PlaceError::NotConverged {
+            what: "SVD for the eigenvector spaces",
+        })?;
         let v = vt.adjoint();
-        Self {
+        Ok(Self {
             basis: v.columns(k, r).into_owned(),
             u: u.view((0, 0), (k, k)).into_owned(),
             v: v.columns(0, k).into_owned(),
             sigma: svd.singular_values.iter().take(k).cloned().collect(),
-        }
+        })
     }
 
     /// Minimum-norm solution `y` of `N y = rhs`.
@@ -519,8 +594,12 @@ fn place_impl(
     let groups = group_poles(poles, settings.group_tolerance)?;
 
     // Controllability (observability for the dual pair): PBH rank test.
-    let modes = crate::linalg::pbh::uncontrollable_modes(a, b, settings.rank_tolerance)
-        .map_err(|_| PlaceError::Eigenvalues)?;
+    let modes =
+        crate::linalg::pbh::uncontrollable_modes(a, b, settings.rank_tolerance).map_err(|_| {
+            PlaceError::NotConverged {
+                what: "PBH controllability test",
+            }
+        })?;
     if !modes.is_empty() {
         return Err(match role {
             Role::Feedback => PlaceError::Uncontrollable { modes },
@@ -529,9 +608,12 @@ fn place_impl(
     }
 
     // B = U_r S_r V_r'; U_1 spans the complement of range(B).
-    let (u, sv) = full_left_svd(b);
+    let (u, sv) = full_left_svd(b)?;
     let smax = sv.first().cloned().unwrap_or(0.0);
-    let r = sv.iter().filter(|&&s| s > settings.rank_tolerance * smax).count();
+    let r = sv
+        .iter()
+        .filter(|&&s| s > settings.rank_tolerance * smax)
+        .count();
     for g in &groups {
         if g.multiplicity > r && r >= 2 {
             return Err(PlaceError::MultiplicityExceedsRank {
@@ -555,7 +637,7 @@ fn place_impl(
     for g in &groups {
         if g.im == 0.0 {
             let nmat = &u1t_a - u_1.transpose() * g.re;
-            let solver = NullSolver::<f64>::new(nmat, n);
+            let solver = NullSolver::<f64>::new(nmat, n)?;
             let chain = g.multiplicity > r;
             for i in 0..g.multiplicity {
                 lam[(col, col)] = g.re;
@@ -583,14 +665,15 @@ fn place_impl(
         } else {
             let lc = C64::new(g.re, g.im);
             let nmat = u1t_a.map(C64::from) - u_1.transpose().map(C64::from) * lc;
-            let solver = NullSolver::<C64>::new(nmat, n);
+            let solver = NullSolver::<C64>::new(nmat, n)?;
             let chain = g.multiplicity > r;
             let u1t_c = u_1.transpose().map(C64::from);
             for i in 0..g.multiplicity {
                 let block = Mat::from_row_slice(2, 2, &[g.re, g.im, -g.im, g.re]);
                 lam.view_mut((col, col), (2, 2)).copy_from(&block);
                 let v: DVector<C64> = if chain && i > 0 {
-                    let prev = DVector::from_fn(n, |k, _| C64::new(x[(k, col - 2)], x[(k, col - 1)]));
+                    let prev =
+                        DVector::from_fn(n, |k, _| C64::new(x[(k, col - 2)], x[(k, col - 1)]));
                     let y = solver.solve(&(&u1t_c * prev));
                     let ny = y.norm();
                     if ny == 0.0 || !ny.is_finite() {
@@ -655,7 +738,9 @@ fn place_impl(
     let gain = b.transpose() * &u_r * s_inv2 * u_r.transpose() * (a - &mcl);
 
     let closed = a - b * &gain;
-    let achieved_poles = closed_loop_eigenvalues(&closed).ok_or(PlaceError::Eigenvalues)?;
+    let achieved_poles = eigenvalues(&closed).ok_or(PlaceError::NotConverged {
+        what: "eigenvalues of the closed loop",
+    })?;
     let requested: Vec<(f64, f64)> = poles.to_vec();
     let max_pole_error = match_poles(&requested, &achieved_poles);
     Ok(Placement {
@@ -686,10 +771,16 @@ fn unit_det(x: &Mat) -> f64 {
 }
 
 fn unit_condition(x: &Mat) -> f64 {
-    let sv = unit_columns(x).svd(false, false).singular_values;
+    let Some(sv) = singular_values(&unit_columns(x)) else {
+        return f64::INFINITY;
+    };
     let smax = sv.iter().cloned().fold(0.0, f64::max);
     let smin = sv.iter().cloned().fold(f64::INFINITY, f64::min);
-    if smin > 0.0 { smax / smin } else { f64::INFINITY }
+    if smin > 0.0 {
+        smax / smin
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Orthonormal basis (n x k) of the orthogonal complement of the columns of `x` other than
@@ -745,7 +836,9 @@ fn update_block(x: &mut Mat, blk: &Block) {
             let av = basis.adjoint() * &uvec;
             let bv = basis.adjoint() * uvec.map(|z| z.conj());
             let h = &av * av.adjoint() - &bv * bv.adjoint();
-            let eig = h.symmetric_eigen();
+            let Some(eig) = h.try_symmetric_eigen(f64::EPSILON, MAX_SWEEPS) else {
+                return;
+            };
             let (idx, val) = eig
                 .eigenvalues
                 .iter()
@@ -780,7 +873,11 @@ fn rel_dist(p: (f64, f64), q: (f64, f64)) -> f64 {
 pub(crate) fn match_poles(requested: &[(f64, f64)], achieved: &[(f64, f64)]) -> f64 {
     let n = requested.len();
     if n == 0 || achieved.len() != n {
-        return if n == achieved.len() { 0.0 } else { f64::INFINITY };
+        return if n == achieved.len() {
+            0.0
+        } else {
+            f64::INFINITY
+        };
     }
     let d: Vec<Vec<f64>> = requested
         .iter()
@@ -842,8 +939,11 @@ mod tests {
 
     #[test]
     fn grouping_pairs_and_repeats() {
-        let g = group_poles(&[(-1.0, 0.0), (-2.0, 1.0), (-1.0, 0.0), (-2.0, -1.0)], 1e-10)
-            .expect("valid poles");
+        let g = group_poles(
+            &[(-1.0, 0.0), (-2.0, 1.0), (-1.0, 0.0), (-2.0, -1.0)],
+            1e-10,
+        )
+        .expect("valid poles");
         assert_eq!(g.len(), 2);
         assert_eq!(g[0].multiplicity, 2);
         assert_eq!((g[1].re, g[1].im, g[1].multiplicity), (-2.0, 1.0, 1));

@@ -33,7 +33,6 @@
 
 use super::observer::SinusoidNoise;
 use super::place::{PlaceError, Placement, place_observer};
-use crate::linalg::max_real_eigenvalue;
 use crate::{Mat, Vector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -290,7 +289,9 @@ pub fn simulate_with_noise(
     let lc = l * scenario.c;
     let m_obs = &m_cl - &lc;
     for (mat, what) in [(&m_cl, "A + BK"), (&m_obs, "A + BK - LC")] {
-        let max_real = max_real_eigenvalue(mat);
+        let max_real = super::place::eigenvalues(mat).map_or(f64::INFINITY, |ev| {
+            ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
+        });
         if !(max_real < 0.0) {
             return Err(SimulationError::NotHurwitz { what, max_real });
         }
@@ -313,15 +314,16 @@ pub fn simulate_with_noise(
     let gamma0 = &e12 - &gamma1;
 
     // Van Loan for the cost: exp([[-M' h, Qbar h], [0, M h]]), W_h = E22' E12.
-    let qbar = crate::linalg::symmetrize(&(scenario.q + scenario.k.transpose() * scenario.r * scenario.k));
+    let qbar =
+        crate::linalg::symmetrize(&(scenario.q + scenario.k.transpose() * scenario.r * scenario.k));
     let mut caug = Mat::zeros(nz, nz);
-    caug.view_mut((0, 0), (n, n)).copy_from(&(-m_cl.transpose() * h));
+    caug.view_mut((0, 0), (n, n))
+        .copy_from(&(-m_cl.transpose() * h));
     caug.view_mut((0, n), (n, n)).copy_from(&(&qbar * h));
     caug.view_mut((n, n), (n, n)).copy_from(&(&m_cl * h));
     let ce = caug.exp();
-    let w_h = crate::linalg::symmetrize(
-        &(ce.view((n, n), (n, n)).transpose() * ce.view((0, n), (n, n))),
-    );
+    let w_h =
+        crate::linalg::symmetrize(&(ce.view((n, n), (n, n)).transpose() * ce.view((0, n), (n, n))));
 
     let mut z = Vector::zeros(nz);
     z.rows_mut(0, n).copy_from(x0);
@@ -376,7 +378,8 @@ fn sample_noise(
 fn record(traj: &mut Trajectory, t: f64, z: &Vector, noise: &Vector, cost: f64, n: usize) {
     let x: Vec<f64> = z.rows(0, n).iter().copied().collect();
     let xh: Vec<f64> = z.rows(n, n).iter().copied().collect();
-    traj.error.push(x.iter().zip(&xh).map(|(a, b)| a - b).collect());
+    traj.error
+        .push(x.iter().zip(&xh).map(|(a, b)| a - b).collect());
     traj.x.push(x);
     traj.x_hat.push(xh);
     traj.noise.push(noise.iter().copied().collect());

@@ -53,6 +53,8 @@ pub struct CertifyReport {
     /// The gain checked.
     #[serde(rename = "K", serialize_with = "crate::linalg::dense::serialize_rows")]
     pub k: Mat,
+    /// Scaled residual of the ARE solution `P*` (the excess is measured against it).
+    pub riccati_residual: f64,
     /// The certificate.
     #[serde(flatten)]
     pub certificate: Certificate,
@@ -254,12 +256,18 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             }
             e => CliError::Failed(format!("certificate: {e}")),
         })?;
-    let ok = certificate.holds;
+    // Certified only when the inequalities hold on trustworthy numbers (every residual checked).
+    let residuals_ok = nominal.riccati_residual <= super::lqr::RESIDUAL_LIMIT
+        && std::iter::once(&certificate.superset)
+            .chain(certificate.subsets.iter().map(|s| &s.metrics))
+            .all(|m| m.lyapunov_residual <= super::lqr::RESIDUAL_LIMIT);
+    let ok = certificate.holds && residuals_ok;
     let report = CertifyReport {
         name: problem.name.clone(),
         status: if ok { "certified" } else { "not_certified" },
         inequalities: INEQUALITIES,
         k,
+        riccati_residual: nominal.riccati_residual,
         certificate,
     };
     if args.json {
@@ -274,7 +282,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             if ok {
                 "certified (every inequality holds)"
             } else {
-                "NOT certified (an inequality failed; see the table)"
+                "NOT certified (an inequality or a residual check failed; see the table)"
             }
         );
     }

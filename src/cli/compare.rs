@@ -11,5 +11,7 @@ pub struct Args {
 
 /// Run `advobs compare`.
 pub fn run(_args: Args) -> Result<Outcome, CliError> {
-    Err(CliError::Failed("advobs compare is not implemented yet".into()))
+    Err(CliError::Failed(
+        "advobs compare is not implemented yet".into(),
+    ))
 }

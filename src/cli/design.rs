@@ -122,6 +122,15 @@ pub fn solve(
             };
             design::trace_inverse_ccp::solve(problem, nominal, p.lambda, &s)
         }
+        (Objective::TraceInverse, Method::Gradient) => {
+            let d = design::trace_inverse_gradient::GradientSettings::default();
+            let s = design::trace_inverse_gradient::GradientSettings {
+                epsilon: p.epsilon,
+                max_iterations: p.max_iterations.unwrap_or(d.max_iterations),
+                ..d
+            };
+            design::trace_inverse_gradient::solve(problem, nominal, p.lambda, &s)
+        }
         (Objective::TraceInverse, m) => return Err(bad(m)),
     };
     result.map_err(|e| match e {

@@ -11,5 +11,7 @@ pub struct Args {
 
 /// Run `advobs simulate`.
 pub fn run(_args: Args) -> Result<Outcome, CliError> {
-    Err(CliError::Failed("advobs simulate is not implemented yet".into()))
+    Err(CliError::Failed(
+        "advobs simulate is not implemented yet".into(),
+    ))
 }

@@ -130,6 +130,8 @@ pub struct ObjectiveOutcome {
     /// The designed gain (paper convention `u = K x`).
     #[serde(rename = "K", serialize_with = "serialize_opt_rows")]
     pub k: Option<Mat>,
+    /// Residuals and stability margin of the designed gain's metrics (`None` for a failed design).
+    pub evidence: Option<metrics::Evidence>,
 }
 
 fn serialize_opt_rows<S: serde::Serializer>(m: &Option<Mat>, s: S) -> Result<S::Ok, S::Error> {
@@ -290,6 +292,7 @@ fn solve_point(
                 message: Some(e.to_string()),
                 notes: vec![],
                 k: None,
+                evidence: None,
             };
         }
     };
@@ -341,6 +344,7 @@ fn solve_point(
         message: None,
         notes,
         k: Some(k),
+        evidence: Some(r.metrics.evidence.clone()),
     }
 }
 
@@ -537,9 +541,10 @@ pub fn tradeoff_figure(report: &SweepReport) -> Figure {
     };
     if let Some(m) = report.trace_method {
         let sel = trace_of;
+        // A failed point breaks the line (NaN) rather than being bridged.
         let data: Vec<(f64, f64)> = pts
             .iter()
-            .filter_map(|p| p.j1.map(|v| (p.lambda, v)))
+            .map(|p| (p.lambda, p.j1.unwrap_or(f64::NAN)))
             .collect();
         let mut panel = Panel::new("Problem 1: min tr(WV)", "trade-off λ", "J₁(λ) = min tr(WV)")
             .log_axes(true, false)
@@ -569,7 +574,7 @@ pub fn tradeoff_figure(report: &SweepReport) -> Figure {
         let sel = inverse_of;
         let data: Vec<(f64, f64)> = pts
             .iter()
-            .filter_map(|p| p.t.map(|v| (p.lambda, v)))
+            .map(|p| (p.lambda, p.t.unwrap_or(f64::NAN)))
             .collect();
         let mut panel = Panel::new(
             "Problem 2: max T = tr(W_ε⁻¹V⁻¹) = −J₂",
@@ -577,7 +582,8 @@ pub fn tradeoff_figure(report: &SweepReport) -> Figure {
             "T(λ) = −J₂(λ)",
         )
         .log_axes(true, true)
-        .with_legend(LegendPosition::LowerRight)
+        .with_legend(LegendPosition::UpperLeft)
+        .with_headroom(0.45)
         .with_series(
             Series::line(format!("T(λ) ({})", method_name(m)), data)
                 .with_marker(Marker::Circle)
@@ -617,7 +623,7 @@ pub fn tradeoff_figure(report: &SweepReport) -> Figure {
         panels.push(panel);
     }
     let title = format!(
-        "{}: adversarial observability vs. performance (ε = {})",
+        "{}: observability–performance trade-off (ε = {})",
         report.name.as_deref().unwrap_or("problem"),
         plot::tick_label(report.epsilon)
     );

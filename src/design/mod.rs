@@ -10,6 +10,8 @@
 //! solves (never read off solver variables), and the evidence.
 
 pub mod trace_dual;
+pub mod trace_inverse_ccp;
+pub mod trace_inverse_gradient;
 pub mod trace_sdp;
 
 use crate::metrics::{AnalysisError, GainMetrics};

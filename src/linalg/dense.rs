@@ -15,13 +15,22 @@ pub fn symmetrize(m: &Mat) -> Mat {
     (m + m.transpose()) * 0.5
 }
 
-/// Spectral norm (largest singular value); 0 for empty matrices.
+/// Spectral norm (largest singular value); 0 for empty matrices, NaN if an entry is NaN, `+inf`
+/// if an entry is infinite.
 ///
 /// Large matrices use `faer`'s singular values (bidiagonal divide and conquer, much faster than
 /// `nalgebra`'s SVD at n ~ 1000); if that fails to converge, `nalgebra`'s SVD is the fallback.
 pub fn spectral_norm(m: &Mat) -> f64 {
     if m.is_empty() {
         return 0.0;
+    }
+    if !is_finite(m) {
+        // nalgebra's SVD panics ("Singular value was NaN") or never returns on NaN/inf entries.
+        return if m.iter().any(|x| x.is_nan()) {
+            f64::NAN
+        } else {
+            f64::INFINITY
+        };
     }
     if m.nrows().min(m.ncols()) > FAER_THRESHOLD
         && let Ok(sv) = as_faer(m).singular_values()

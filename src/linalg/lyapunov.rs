@@ -13,8 +13,9 @@
 //!   Newton iteration `A_{k+1} = (c A_k + A_k^-1 / c) / 2`,
 //!   `Q_{k+1} = (c Q_k + A_k^-1 Q_k A_k^-T / c) / 2` (determinant scaling
 //!   `c = |det A_k|^(-1/n)`) converges quadratically to `A_inf = -I`, `Q_inf = 2X`. It is all LU
-//!   inverses and products, which `faer` runs blocked and in parallel: several times faster than
-//!   the Schur decomposition at n >= 200. It is not backward stable for far-from-normal `A`, so
+//!   inverses and products, which `faer` runs blocked and in parallel: 2-3x faster than
+//!   Bartels–Stewart at n = 500, and it avoids the 2.5 s Schur decomposition at n = 1000 (about
+//!   1.2 CPU-seconds there). It is not backward stable for far-from-normal `A`, so
 //!   every result is residual-checked, refined by defect correction with the same stored
 //!   iterates, and recomputed by Bartels–Stewart if the residual stays above
 //!   [`SIGN_ACCEPT_RESIDUAL`].
@@ -28,8 +29,9 @@ use super::{LinalgError, check_finite, check_square};
 use crate::Mat;
 use std::sync::OnceLock;
 
-/// Smallest order at which a Hurwitz `A` is solved by the sign function (below it the Schur
-/// decomposition is cheap and Bartels–Stewart is the more accurate choice).
+/// Smallest order at which a Hurwitz `A` is solved by the sign function (measured crossover;
+/// below it the Schur decomposition is cheap and Bartels–Stewart, backward stable for any `A`,
+/// is the safer choice).
 pub const SIGN_MIN_N: usize = 160;
 /// A sign-function solution whose relative residual exceeds this after refinement is recomputed
 /// by Bartels–Stewart.

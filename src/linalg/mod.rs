@@ -67,6 +67,14 @@ pub enum LinalgError {
         /// Largest real part of the eigenvalues.
         max_real: f64,
     },
+    /// A matrix required to be symmetric is not (relative asymmetry above the tolerance).
+    #[error("{what} is not symmetric (relative asymmetry ||M - M'||/||M|| = {asymmetry:.3e})")]
+    NotSymmetric {
+        /// Which operand.
+        what: &'static str,
+        /// `||M - M'||_F / ||M||_F`.
+        asymmetry: f64,
+    },
     /// A symmetric matrix required to be positive (semi)definite is not.
     #[error("{what} is not positive {kind}definite (smallest eigenvalue {min_eig:.3e})")]
     NotPositive {

@@ -39,6 +39,9 @@ use crate::Mat;
 use faer::linalg::solvers::SolveLstsqCore;
 use std::time::Instant;
 
+/// Relative asymmetry `||M - M'||_F / ||M||_F` above which `Q` or `R` is rejected.
+pub const SYMMETRY_TOL: f64 = 1e-10;
+
 /// A stabilizing CARE solution with its evidence.
 #[derive(Debug, Clone)]
 pub struct Care {
@@ -178,6 +181,14 @@ fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Problem, LinalgError> 
     for (mat, what) in [(a, "A"), (b, "B"), (q, "Q"), (r, "R")] {
         check_finite(mat, what)?;
     }
+    // A non-symmetric Q or R would be silently symmetrised below: the equation solved would not
+    // be the one given (which has no symmetric solution), yet the residual would look perfect.
+    for (mat, what) in [(q, "Q"), (r, "R")] {
+        let asymmetry = super::psd::asymmetry(mat);
+        if asymmetry > SYMMETRY_TOL {
+            return Err(LinalgError::NotSymmetric { what, asymmetry });
+        }
+    }
     let f = g_factor(b, r)?;
     Ok(Problem {
         g: symmetrize(&matmul(&f, &f.transpose())),
@@ -235,7 +246,11 @@ pub fn care_with(
 /// (`A - G x0` Hurwitz), with default settings.
 ///
 /// For continuation in a parameter: when `x0` is the solution of a nearby problem this costs a
-/// few Lyapunov solves instead of a sign-function iteration on the `2n x 2n` Hamiltonian.
+/// few Lyapunov solves (typically 2-4 Newton steps) instead of a sign-function iteration on the
+/// `2n x 2n` Hamiltonian. That pays off while the Lyapunov solves use Bartels–Stewart
+/// (n < [`super::lyapunov::SIGN_MIN_N`]); above, a sign-function Lyapunov solve costs about two
+/// Hamiltonian sign steps, so [`care`] is as fast unless `x0` is within one or two Newton steps
+/// (measured at n = 1000: 3 steps from the solution for `0.95 Q` cost 1.6x a cold [`care`]).
 /// Fails with [`LinalgError::NoStabilizingSolution`] if `x0` is not stabilizing and
 /// [`LinalgError::NotConverged`] if the residual target is not reached.
 pub fn care_warm(a: &Mat, b: &Mat, q: &Mat, r: &Mat, x0: &Mat) -> Result<Care, LinalgError> {
@@ -812,6 +827,21 @@ mod tests {
         assert!(residual_parts(&a, &f, &q, &x[1]).1 < 1e-12);
         let s = care(&a, &b, &q, &Mat::identity(n / 3, n / 3)).unwrap();
         assert!((&s.x - &x[0]).norm() < 1e-10 * x[0].norm());
+    }
+
+    /// An unstable mode that no input reaches: no stabilizing solution, a typed error.
+    #[test]
+    fn unstabilizable_is_refused() {
+        let a = dmatrix![1.0, 0.0; 0.0, -1.0];
+        let b = dmatrix![0.0; 1.0];
+        let e = care(&a, &b, &Mat::identity(2, 2), &dmatrix![1.0]).unwrap_err();
+        assert!(
+            matches!(e, LinalgError::NoStabilizingSolution { .. }),
+            "{e:?}"
+        );
+        // R not positive definite.
+        let e = care(&a, &b, &Mat::identity(2, 2), &dmatrix![-1.0]).unwrap_err();
+        assert!(matches!(e, LinalgError::NotPositive { .. }), "{e:?}");
     }
 
     #[test]

@@ -1,4 +1,5 @@
 //! Human-readable output: aligned tables (and, elsewhere in this module, figures and reports).
 
+pub mod paper;
 pub mod plot;
 pub mod table;

@@ -199,6 +199,9 @@ pub struct Panel {
     pub vlines: Vec<VLine>,
     /// Legend position.
     pub legend: LegendPosition,
+    /// Extra room above the data, as a fraction of the y axis' span (on the log scale for a
+    /// log axis), e.g. to keep a legend clear of the data; ignored with a fixed `y_range`.
+    pub headroom: f64,
 }
 
 impl Panel {
@@ -219,6 +222,7 @@ impl Panel {
             series: Vec::new(),
             vlines: Vec::new(),
             legend: LegendPosition::UpperRight,
+            headroom: 0.0,
         }
     }
 
@@ -238,6 +242,12 @@ impl Panel {
     /// Set the legend position.
     pub fn with_legend(mut self, pos: LegendPosition) -> Panel {
         self.legend = pos;
+        self
+    }
+
+    /// Set the headroom above the data (see [`Panel::headroom`]).
+    pub fn with_headroom(mut self, fraction: f64) -> Panel {
+        self.headroom = fraction;
         self
     }
 }
@@ -589,9 +599,15 @@ fn panel_ranges(panel: &Panel) -> ((f64, f64), (f64, f64)) {
     let xr = panel
         .x_range
         .unwrap_or_else(|| axis_range(&xs, panel.x_log));
-    let yr = panel
-        .y_range
-        .unwrap_or_else(|| axis_range(&ys, panel.y_log));
+    let yr = panel.y_range.unwrap_or_else(|| {
+        let (lo, hi) = axis_range(&ys, panel.y_log);
+        let h = panel.headroom.max(0.0);
+        if panel.y_log {
+            (lo, hi * (hi / lo).powf(h))
+        } else {
+            (lo, hi + h * (hi - lo))
+        }
+    });
     (xr, yr)
 }
 
@@ -812,9 +828,13 @@ fn draw_figure<DB: DrawingBackend>(
     }
     root.fill(&WHITE).map_err(be)?;
     let body = match &fig.title {
-        Some(t) => root
-            .titled(t, (FONT, 24).into_font().style(FontStyle::Bold))
-            .map_err(be)?,
+        Some(t) => {
+            // Shrink the title to fit the width (about 0.6 em per character).
+            let width = f64::from(fig.size().0);
+            let size = (width / (0.6 * t.chars().count().max(1) as f64)).clamp(12.0, 24.0);
+            root.titled(t, (FONT, size).into_font().style(FontStyle::Bold))
+                .map_err(be)?
+        }
         None => root.clone(),
     };
     let cols = fig.columns.max(1);

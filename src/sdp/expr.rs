@@ -360,6 +360,7 @@ affine_binops!(Scalar, Affine);
 affine_binops!(Scalar, &Affine);
 affine_binops!(Scalar, Scalar);
 affine_binops!(Scalar, f64);
+affine_binops!(f64, Scalar);
 
 impl Neg for Affine {
     type Output = Affine;
@@ -401,6 +402,18 @@ impl Mul<Scalar> for f64 {
     type Output = Affine;
     fn mul(self, s: Scalar) -> Affine {
         Affine::term(s.index, self)
+    }
+}
+impl Mul<f64> for Scalar {
+    type Output = Affine;
+    fn mul(self, f: f64) -> Affine {
+        Affine::term(self.index, f)
+    }
+}
+impl Neg for Scalar {
+    type Output = Affine;
+    fn neg(self) -> Affine {
+        Affine::term(self.index, -1.0)
     }
 }
 impl AddAssign<&Affine> for Affine {
@@ -908,7 +921,9 @@ impl MatExpr {
             heights.iter().copied().collect(),
             widths.iter().copied().collect(),
         ) else {
-            return fail("a block row or column has only zero/identity blocks of unknown size".into());
+            return fail(
+                "a block row or column has only zero/identity blocks of unknown size".into(),
+            );
         };
         let rows: usize = heights.iter().sum();
         let cols: usize = widths.iter().sum();
@@ -1027,6 +1042,18 @@ macro_rules! matexpr_constops {
             type Output = MatExpr;
             fn mul(self, rhs: $lhs) -> MatExpr {
                 rhs.left_mul(&self)
+            }
+        }
+        impl Add<$lhs> for $rhs {
+            type Output = MatExpr;
+            fn add(self, rhs: $lhs) -> MatExpr {
+                rhs.add_const(&self, 1.0)
+            }
+        }
+        impl Sub<$lhs> for $rhs {
+            type Output = MatExpr;
+            fn sub(self, rhs: $lhs) -> MatExpr {
+                rhs.scaled(-1.0).add_const(&self, 1.0)
             }
         }
     };

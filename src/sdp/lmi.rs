@@ -141,7 +141,12 @@ impl Model {
         Ok(())
     }
 
-    fn push(&mut self, cone: Cone, layout: Layout, rows: Vec<Affine>) -> Result<ConstraintId, SdpError> {
+    fn push(
+        &mut self,
+        cone: Cone,
+        layout: Layout,
+        rows: Vec<Affine>,
+    ) -> Result<ConstraintId, SdpError> {
         let id = self.constraints.len();
         let kind = match cone {
             Cone::Zero => "equality",
@@ -322,16 +327,7 @@ impl Model {
     }
 
     /// Clarabel's data `(P, q, A, b, cones)` and the constant objective offset.
-    fn compile(
-        &self,
-    ) -> (
-        CscMatrix<f64>,
-        Vec<f64>,
-        CscMatrix<f64>,
-        Vec<f64>,
-        Vec<SupportedConeT<f64>>,
-        f64,
-    ) {
+    fn compile(&self) -> Compiled {
         let n = self.count;
         // Objective (always minimised by Clarabel).
         let sign = match self.sense {
@@ -401,7 +397,14 @@ impl Model {
             }
         }
         let a = CscMatrix::new(m, n, colptr, rowval, nzval);
-        (p, q, a, b, cones, offset)
+        Compiled {
+            p,
+            q,
+            a,
+            b,
+            cones,
+            offset,
+        }
     }
 
     /// Compile and solve with Clarabel. A non-optimal status is returned in the solution (see
@@ -410,7 +413,14 @@ impl Model {
     pub fn solve(&self, settings: &SdpSettings) -> Result<Solution, SdpError> {
         let start = Instant::now();
         let cs = settings.to_clarabel()?;
-        let (p, q, a, b, cones, offset) = self.compile();
+        let Compiled {
+            p,
+            q,
+            a,
+            b,
+            cones,
+            offset,
+        } = self.compile();
         let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, cs)
             .map_err(|e| SdpError::Solver(e.to_string()))?;
         solver.solve();
@@ -445,6 +455,16 @@ impl Model {
             row_starts,
         })
     }
+}
+
+/// Clarabel's problem data and the constant term of the (minimised) objective.
+struct Compiled {
+    p: CscMatrix<f64>,
+    q: Vec<f64>,
+    a: CscMatrix<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+    offset: f64,
 }
 
 /// Upper-triangular CSC from `(col, row, value)` triplets, summing duplicates.
@@ -555,7 +575,9 @@ impl Solution {
         for a in &e.entries {
             self.check_range(a)?;
         }
-        Ok(Mat::from_fn(e.rows, e.cols, |i, j| e.at(i, j).eval_at(&self.x)))
+        Ok(Mat::from_fn(e.rows, e.cols, |i, j| {
+            e.at(i, j).eval_at(&self.x)
+        }))
     }
 
     fn check_range(&self, e: &Affine) -> Result<(), SdpError> {
@@ -616,7 +638,14 @@ mod tests {
         m.psd(&se).unwrap();
         m.equal(se.trace(), x).unwrap();
         m.minimise(x).unwrap();
-        let (p, q, a, b, cones, off) = m.compile();
+        let Compiled {
+            p,
+            q,
+            a,
+            b,
+            cones,
+            offset: off,
+        } = m.compile();
         assert_eq!(p.nnz(), 0);
         assert_eq!(q, vec![1.0, 0.0, 0.0, 0.0]);
         assert_eq!(off, 0.0);
@@ -639,7 +668,7 @@ mod tests {
         let x = m.scalar_var();
         let y = m.scalar_var();
         m.add_square_penalty(&(x + y + 1.0), 2.0).unwrap();
-        let (p, q, ..) = m.compile();
+        let Compiled { p, q, .. } = m.compile();
         // P = 2 [1 1; 1 1] upper: (0,0)=2, (0,1)=2, (1,1)=2; q = 2 * 1 * [1, 1].
         assert_eq!(p.colptr, vec![0, 1, 3]);
         assert_eq!(p.rowval, vec![0, 0, 1]);
@@ -670,12 +699,12 @@ mod tests {
         ));
         assert!(m.psd_symmetrised(&x.expr()).is_ok());
         let y = m.mat_var(2, 3);
+        assert!(matches!(m.psd(&y.expr()), Err(SdpError::Dimension { .. })));
+        let bad = &x.expr() + &MatExpr::zeros(3, 3);
         assert!(matches!(
-            m.psd(&y.expr()),
+            m.mat_eq_zero(&bad),
             Err(SdpError::Dimension { .. })
         ));
-        let bad = &x.expr() + &MatExpr::zeros(3, 3);
-        assert!(matches!(m.mat_eq_zero(&bad), Err(SdpError::Dimension { .. })));
         assert!(matches!(
             m.equal(x.expr().entry(0, 0) * f64::NAN, 0.0),
             Err(SdpError::NonFinite { .. })

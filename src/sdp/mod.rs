@@ -25,6 +25,11 @@
 //! Clarabel's PSD cones call BLAS/LAPACK routines; the symbols come from the workspace crate
 //! `advobs-lapack` (pure Rust), linked in by the `use` below.
 //!
+//! Cost: a `k x k` LMI puts a dense `k(k+1)/2` square block into Clarabel's KKT matrix, so an
+//! iteration costs about `(k(k+1)/2)^3 / 3` flops for the largest LMI. Clarabel is built with its
+//! `faer-sparse` feature, whose `auto` LDL choice uses faer's supernodal factorisation for such
+//! dense KKT matrices (measured 5x faster than QDLDL for `k = 60`, 13x for `k = 120`).
+//!
 //! # Example
 //!
 //! The smallest eigenvalue of a symmetric `M` as an SDP: `min tr(M X)` s.t. `tr X = 1`, `X ⪰ 0`.
@@ -249,23 +254,28 @@ impl SdpSettings {
                 )))
             }
         };
-        let mut s = clarabel::solver::DefaultSettings::<f64>::default();
-        s.tol_gap_abs = positive(self.eps_abs, "eps_abs")?;
-        s.tol_gap_rel = positive(self.eps_rel, "eps_rel")?;
-        s.tol_feas = positive(self.eps_feas, "eps_feas")?;
-        s.static_regularization_constant =
-            positive(self.static_regularization, "static_regularization")?;
         if self.max_iter == 0 {
-            return Err(SdpError::InvalidSettings("max_iter must be positive".into()));
+            return Err(SdpError::InvalidSettings(
+                "max_iter must be positive".into(),
+            ));
         }
-        s.max_iter = self.max_iter;
-        s.time_limit = match self.time_limit {
-            Some(t) => positive(t, "time_limit")?,
-            None => f64::INFINITY,
-        };
-        s.verbose = self.verbose;
-        s.presolve_enable = self.presolve;
-        s.chordal_decomposition_enable = self.chordal_decomposition;
-        Ok(s)
+        Ok(clarabel::solver::DefaultSettings::<f64> {
+            tol_gap_abs: positive(self.eps_abs, "eps_abs")?,
+            tol_gap_rel: positive(self.eps_rel, "eps_rel")?,
+            tol_feas: positive(self.eps_feas, "eps_feas")?,
+            static_regularization_constant: positive(
+                self.static_regularization,
+                "static_regularization",
+            )?,
+            max_iter: self.max_iter,
+            time_limit: match self.time_limit {
+                Some(t) => positive(t, "time_limit")?,
+                None => f64::INFINITY,
+            },
+            verbose: self.verbose,
+            presolve_enable: self.presolve,
+            chordal_decomposition_enable: self.chordal_decomposition,
+            ..Default::default()
+        })
     }
 }
