@@ -12,6 +12,9 @@
 //! - [`model`]: the plant, the adversary and the weights, validated once (problem files);
 //! - [`lqr`], [`metrics`]: the nominal design and the paper's Gramian metrics.
 #![forbid(unsafe_code)]
+// `!(x < tol)` is used on purpose throughout: unlike `x >= tol` it is also true for NaN, so a
+// NaN residual or eigenvalue fails a check instead of passing it.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 #![warn(missing_docs)]
 
 pub mod adversary;

@@ -24,6 +24,11 @@ pub fn lqr(a: &Mat, b: &Mat, q: &Mat, r: &Mat, v: &Mat) -> Result<Lqr, LinalgErr
     linalg::check_square(v, a.nrows(), "V")?;
     linalg::check_finite(v, "V")?;
     let cost = (&sol.x * v).trace();
+    if !cost.is_finite() {
+        return Err(LinalgError::NonFinite {
+            what: "J* = tr(P* V)",
+        });
+    }
     Ok(Lqr {
         k: -&sol.gain,
         p: sol.x,

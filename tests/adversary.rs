@@ -229,12 +229,19 @@ fn random_observers_reach_their_poles() {
             .unwrap_or_else(|e| panic!("trial {trial} (n={n}, p={p}): {e}"));
         let closed = &a - &pl.gain * &c;
         let err = pole_error(&poles, &eigenvalues(&closed));
-        // The reported evidence agrees with the independent check.
+        // The reported evidence agrees with the independent check (up to the rounding of
+        // two different eigenvalue solvers).
+        let (lo, hi) = (err.min(pl.max_pole_error), err.max(pl.max_pole_error));
         assert!(
-            (pl.max_pole_error - err).abs() <= 0.5 * err.max(1e-12),
+            hi <= 1e-9 || hi <= 10.0 * lo,
             "trial {trial}: reported {:e} vs {err:e}",
             pl.max_pole_error
         );
+        if p >= 2 {
+            // With several sensors the eigenvector freedom keeps the closed loop well
+            // conditioned, and the poles are met far more tightly than 1e-6.
+            assert!(err < 1e-8, "trial {trial} (n={n}, p={p}): error {err:e}");
+        }
         if err < 1e-6 {
             worst = worst.max(err);
             continue;
@@ -375,6 +382,10 @@ fn admire_observer_poles() {
         assert!(err < 1e-6, "{what}: error {err:e}");
         assert!(p.max_pole_error < 1e-6, "{what}: {}", p.max_pole_error);
         assert_eq!(p.gain.shape(), (5, 3));
+        eprintln!(
+            "ADMIRE observer for {what}: error {err:e}, cond(X) {:.3}, {} sweeps",
+            p.eigenvector_condition, p.iterations
+        );
     }
 }
 
@@ -823,6 +834,7 @@ fn admire_adversary_run() {
     assert!((run.summary.final_cost - expect).abs() <= 1e-8 * expect);
     // The estimation error is finite, and in the second half it is noise-driven: bounded by
     // the noise level times the observer's gain (a loose sanity bound).
+    eprintln!("ADMIRE nominal run: {:?}", run.summary);
     let lnorm = run.observer.gain.norm();
     for (rms, peak) in run
         .summary

@@ -51,7 +51,10 @@ fn check_run(r: &DesignResult, problem: &Problem, nominal: &Lqr, lambda: f64, ep
     let t0 = m0.trace_weps_inv_vinv.unwrap();
     assert!((h[0].t - t0).abs() <= 1e-9 * t0, "{} vs {t0}", h[0].t);
     assert!(h[0].lq_excess.abs() < 1e-9 && h[0].feasible);
-    assert!((h[0].trace_y.unwrap() - t0).abs() <= 1e-9 * t0, "Y_0 = W_eps(K*)^-1");
+    assert!(
+        (h[0].trace_y.unwrap() - t0).abs() <= 1e-9 * t0,
+        "Y_0 = W_eps(K*)^-1"
+    );
     let v_is_identity = problem.v == Mat::identity(problem.n(), problem.n());
     let mut last_seconds = 0.0;
     for (i, rec) in h.iter().enumerate() {
@@ -66,7 +69,11 @@ fn check_run(r: &DesignResult, problem: &Problem, nominal: &Lqr, lambda: f64, ep
         // T and tr(W^-1) agree with the reported eigenvalues of W_eps and W.
         if v_is_identity {
             let from_eig: f64 = rec.weps_eigenvalues.iter().map(|l| 1.0 / l).sum();
-            assert!((from_eig - rec.t).abs() <= 1e-6 * rec.t, "{from_eig} vs {}", rec.t);
+            assert!(
+                (from_eig - rec.t).abs() <= 1e-6 * rec.t,
+                "{from_eig} vs {}",
+                rec.t
+            );
         }
         if let Some(twi) = rec.trace_winv {
             let from_eig: f64 = rec.gramian_eigenvalues.iter().map(|l| 1.0 / l).sum();
@@ -81,7 +88,11 @@ fn check_run(r: &DesignResult, problem: &Problem, nominal: &Lqr, lambda: f64, ep
     // The result: feasible, its metrics recomputed from K, and the best feasible iterate.
     let m = metrics::evaluate(problem, nominal, &r.metrics.k, Some(eps)).unwrap();
     assert!((m.trace_weps_inv_vinv.unwrap() - t_of(r)).abs() <= 1e-9 * t_of(r));
-    assert!(m.lq_excess <= lambda * (1.0 + 1e-9), "excess {}", m.lq_excess);
+    assert!(
+        m.lq_excess <= lambda * (1.0 + 1e-9),
+        "excess {}",
+        m.lq_excess
+    );
     assert!(r.constraint_slack >= -1e-9 * lambda);
     assert!(r.metrics.evidence.max_real_closed_loop_eigenvalue < 0.0);
     let best = h
@@ -90,7 +101,11 @@ fn check_run(r: &DesignResult, problem: &Problem, nominal: &Lqr, lambda: f64, ep
         .map(|x| x.t)
         .fold(f64::NEG_INFINITY, f64::max);
     // (A repaired, pulled-inside iterate may be marginally below its raw record.)
-    assert!(t_of(r) >= best * (1.0 - 1e-5), "{} < best feasible {best}", t_of(r));
+    assert!(
+        t_of(r) >= best * (1.0 - 1e-5),
+        "{} < best feasible {best}",
+        t_of(r)
+    );
     assert!(r.solver.iterations > 0 && r.solver.primal_residual.is_some());
 }
 
@@ -138,18 +153,34 @@ fn intuitive_lambda_001_reproduces_the_paper() {
     .unwrap();
     assert_eq!(r.status, Status::Converged, "notes: {:?}", r.notes);
     let d = max_abs_diff(&r.metrics.closed_loop, &paper_closed_loop_001());
-    assert!(d < 5e-4, "A + BK_hat = {} differs by {d}", r.metrics.closed_loop);
+    assert!(
+        d < 5e-4,
+        "A + BK_hat = {} differs by {d}",
+        r.metrics.closed_loop
+    );
     assert!((t_of(&r) - 83.815).abs() < 5e-3, "T = {}", t_of(&r));
     let h = r.history.as_ref().unwrap();
-    assert!((10..=30).contains(&(h.len() - 1)), "{} iterations", h.len() - 1);
+    assert!(
+        (10..=30).contains(&(h.len() - 1)),
+        "{} iterations",
+        h.len() - 1
+    );
     // The callback saw every record, in order.
     assert_eq!(seen.len(), h.len());
-    assert!(seen.iter().zip(h).all(|(a, b)| a.0 == b.iteration && a.1.to_bits() == b.t.to_bits()));
+    assert!(
+        seen.iter()
+            .zip(h)
+            .all(|(a, b)| a.0 == b.iteration && a.1.to_bits() == b.t.to_bits())
+    );
     check_run(&r, &p, &nominal, lambda, eps);
     assert_trace_y_monotone(h);
     assert_majorised(h);
     // The constraint is active at the paper's solution.
-    assert!(r.constraint_slack < 1e-6 * lambda + 1e-9, "slack {}", r.constraint_slack);
+    assert!(
+        r.constraint_slack < 1e-6 * lambda + 1e-9,
+        "slack {}",
+        r.constraint_slack
+    );
 }
 
 #[test]
@@ -167,11 +198,20 @@ fn intuitive_lambda_001_exact_relinearisation_is_monotone_in_t() {
     check_run(&r, &p, &nominal, lambda, eps);
     let h = r.history.as_ref().unwrap();
     for w in h.windows(2) {
-        assert!(w[1].t >= w[0].t * (1.0 - 1e-7), "T fell {} -> {}", w[0].t, w[1].t);
+        assert!(
+            w[1].t >= w[0].t * (1.0 - 1e-7),
+            "T fell {} -> {}",
+            w[0].t,
+            w[1].t
+        );
     }
     assert_majorised(h);
     let d = max_abs_diff(&r.metrics.closed_loop, &paper_closed_loop_001());
-    assert!(d < 5e-4, "A + BK_hat = {} differs by {d}", r.metrics.closed_loop);
+    assert!(
+        d < 5e-4,
+        "A + BK_hat = {} differs by {d}",
+        r.metrics.closed_loop
+    );
 }
 
 #[test]
@@ -190,7 +230,10 @@ fn intuitive_lambda_01_scaled_split_reaches_the_brute_force_optimum() {
     check_run(&r, &p, &nominal, lambda, eps);
     let t = t_of(&r);
     assert!(t >= 0.99 * BRUTE_FORCE_T_01, "T = {t}");
-    assert!(t <= BRUTE_FORCE_T_01 * 1.001, "T = {t} above the brute-force optimum");
+    assert!(
+        t <= BRUTE_FORCE_T_01 * 1.001,
+        "T = {t} above the brute-force optimum"
+    );
     let h = r.history.as_ref().unwrap();
     assert!(h.len() - 1 <= 30, "{} iterations", h.len() - 1);
     assert_trace_y_monotone(h);
@@ -214,7 +257,12 @@ fn intuitive_lambda_01_scaled_split_exact_relinearisation_is_monotone_in_t() {
     check_run(&r, &p, &nominal, lambda, eps);
     let h = r.history.as_ref().unwrap();
     for w in h.windows(2) {
-        assert!(w[1].t >= w[0].t * (1.0 - 1e-6), "T fell {} -> {}", w[0].t, w[1].t);
+        assert!(
+            w[1].t >= w[0].t * (1.0 - 1e-6),
+            "T fell {} -> {}",
+            w[0].t,
+            w[1].t
+        );
     }
     assert!(t_of(&r) >= 0.99 * BRUTE_FORCE_T_01, "T = {}", t_of(&r));
 }
@@ -240,7 +288,11 @@ fn intuitive_lambda_01_paper_split_hits_the_cap_and_returns_the_best_feasible_it
     assert_trace_y_monotone(h);
     assert_majorised(h);
     for rec in h.iter().filter(|x| x.feasible) {
-        assert!(rec.t <= BRUTE_FORCE_T_01 * 1.001, "feasible T = {} above the optimum", rec.t);
+        assert!(
+            rec.t <= BRUTE_FORCE_T_01 * 1.001,
+            "feasible T = {} above the optimum",
+            rec.t
+        );
     }
 
     let rel = CcpSettings {
@@ -251,7 +303,10 @@ fn intuitive_lambda_01_paper_split_hits_the_cap_and_returns_the_best_feasible_it
     assert_eq!(r.status, Status::Converged, "notes: {:?}", r.notes);
     let h = r.history.as_ref().unwrap();
     assert!(h.len() - 1 < 120);
-    let (a, b) = (h[h.len() - 2].trace_y.unwrap(), h[h.len() - 1].trace_y.unwrap());
+    let (a, b) = (
+        h[h.len() - 2].trace_y.unwrap(),
+        h[h.len() - 1].trace_y.unwrap(),
+    );
     assert!((b - a).abs() < 0.05 * b);
 }
 
@@ -265,7 +320,11 @@ fn retries_recover_from_a_failed_subproblem_and_failures_are_reported() {
     };
     s.sdp.max_iter = 2;
     let r = ccp::solve(&p, &nominal, 0.01, &s).unwrap();
-    assert!(r.notes.iter().any(|n| n.contains("solved on retry 1")), "{:?}", r.notes);
+    assert!(
+        r.notes.iter().any(|n| n.contains("solved on retry 1")),
+        "{:?}",
+        r.notes
+    );
     assert_eq!(r.history.as_ref().unwrap().len(), 4);
     // Without retries the first subproblem fails: an error, not a silent K*.
     s.retries = 0;
@@ -285,10 +344,34 @@ fn bad_parameters_are_errors() {
         ));
     }
     for (s, name) in [
-        (CcpSettings { epsilon: 0.0, ..Default::default() }, "epsilon"),
-        (CcpSettings { delta: -1.0, ..Default::default() }, "delta"),
-        (CcpSettings { relative_delta: Some(0.0), ..Default::default() }, "relative_delta"),
-        (CcpSettings { constraint_margin: 1.0, ..Default::default() }, "constraint_margin"),
+        (
+            CcpSettings {
+                epsilon: 0.0,
+                ..Default::default()
+            },
+            "epsilon",
+        ),
+        (
+            CcpSettings {
+                delta: -1.0,
+                ..Default::default()
+            },
+            "delta",
+        ),
+        (
+            CcpSettings {
+                relative_delta: Some(0.0),
+                ..Default::default()
+            },
+            "relative_delta",
+        ),
+        (
+            CcpSettings {
+                constraint_margin: 1.0,
+                ..Default::default()
+            },
+            "constraint_margin",
+        ),
     ] {
         match ccp::solve(&p, &nominal, 0.01, &s) {
             Err(DesignError::BadParameter { name: n, .. }) => assert_eq!(n, name),
@@ -331,9 +414,19 @@ fn admire_run(split: Split) -> DesignResult {
         r.metrics.lq_excess
     );
     let (e0, e1) = (&k0.gramian_eigenvalues, &r.metrics.gramian_eigenvalues);
-    assert!(e1[4] * 10.0 <= e0[4], "smallest eigenvalue {} -> {}", e0[4], e1[4]);
+    assert!(
+        e1[4] * 10.0 <= e0[4],
+        "smallest eigenvalue {} -> {}",
+        e0[4],
+        e1[4]
+    );
     for i in 0..4 {
-        assert!((e1[i] - e0[i]).abs() <= 0.1 * e0[i], "eigenvalue {i}: {} -> {}", e0[i], e1[i]);
+        assert!(
+            (e1[i] - e0[i]).abs() <= 0.1 * e0[i],
+            "eigenvalue {i}: {} -> {}",
+            e0[i],
+            e1[i]
+        );
     }
     assert!(t_of(&r) >= 10.0 * k0.trace_weps_inv_vinv.unwrap());
     assert!(r.metrics.trace_winv.unwrap() >= 10.0 * k0.trace_winv.unwrap());
@@ -358,20 +451,46 @@ fn admire_scaled_split_drives_the_smallest_eigenvalue_down() {
 fn cli_design_trace_inverse_json() {
     let run = |extra: &[&str]| {
         std::process::Command::new(env!("CARGO_BIN_EXE_advobs"))
-            .args(["design", "examples/intuitive.toml", "--objective", "trace-inverse"])
-            .args(["--lambda", "0.01", "--epsilon", "1e-4", "--delta", "1e-3", "--json"])
+            .args([
+                "design",
+                "examples/intuitive.toml",
+                "--objective",
+                "trace-inverse",
+            ])
+            .args([
+                "--lambda",
+                "0.01",
+                "--epsilon",
+                "1e-4",
+                "--delta",
+                "1e-3",
+                "--json",
+            ])
             .args(extra)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
             .output()
             .unwrap()
     };
     let out = run(&[]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["objective"], "trace-inverse");
     assert_eq!(v["method"], "ccp");
     assert_eq!(v["status"], "converged");
-    for key in ["K", "closed_loop", "P", "W", "lq_excess", "trace_Weps_inv_Vinv", "solver"] {
+    for key in [
+        "K",
+        "closed_loop",
+        "P",
+        "W",
+        "lq_excess",
+        "trace_Weps_inv_Vinv",
+        "solver",
+    ] {
         assert!(!v[key].is_null(), "missing {key}");
     }
     let cl = &v["closed_loop"];
@@ -379,12 +498,21 @@ fn cli_design_trace_inverse_json() {
     for i in 0..2 {
         for j in 0..2 {
             let got = cl[i][j].as_f64().unwrap();
-            assert!((got - want[(i, j)]).abs() < 5e-4, "closed_loop[{i}][{j}] = {got}");
+            assert!(
+                (got - want[(i, j)]).abs() < 5e-4,
+                "closed_loop[{i}][{j}] = {got}"
+            );
         }
     }
     let h = v["history"].as_array().expect("history array");
     assert!(h.len() > 10);
-    for key in ["iteration", "trace_y", "T", "gramian_eigenvalues", "weps_eigenvalues"] {
+    for key in [
+        "iteration",
+        "trace_y",
+        "T",
+        "gramian_eigenvalues",
+        "weps_eigenvalues",
+    ] {
         assert!(!h[1][key].is_null(), "history record misses {key}");
     }
     assert!(h[1]["feasible"].as_bool().unwrap());

@@ -113,9 +113,7 @@ fn verify(p: &Problem, nominal: &Lqr, lambda: f64, d: &DesignResult, eps: f64) -
         "design violates the constraint: excess {excess:e} > lambda {lambda:e} (status {:?})",
         d.status
     );
-    assert!(
-        (d.constraint_slack - (lambda - d.metrics.lq_excess)).abs() <= 1e-12 * lambda.max(1.0)
-    );
+    assert!((d.constraint_slack - (lambda - d.metrics.lq_excess)).abs() <= 1e-12 * lambda.max(1.0));
     // Gramians.
     let ctc = p.c.transpose() * &p.c;
     let w = linalg::lyap_adjoint(&m, &ctc).expect("W");
@@ -414,7 +412,10 @@ fn stabilizable_not_controllable() {
     }
     let err = advobs::adversary::place::place(&a, &b, &[(-2.0, 0.0), (-3.0, 0.0)]).unwrap_err();
     assert!(
-        matches!(err, advobs::adversary::place::PlaceError::Uncontrollable { .. }),
+        matches!(
+            err,
+            advobs::adversary::place::PlaceError::Uncontrollable { .. }
+        ),
         "{err}"
     );
     // An unstable uncontrollable mode is rejected at validation, naming the eigenvalue.
@@ -521,7 +522,11 @@ fn uncontrollable_mode_near_imaginary_axis() {
     match lqr::lqr_for(&p) {
         Ok(l) => {
             check_nominal(&p, &l);
-            assert!((l.p[(0, 0)] / 5e8 - 1.0).abs() < 1e-6, "P11 = {:e}", l.p[(0, 0)]);
+            assert!(
+                (l.p[(0, 0)] / 5e8 - 1.0).abs() < 1e-6,
+                "P11 = {:e}",
+                l.p[(0, 0)]
+            );
             assert!((l.p[(1, 1)] - (1.0 + 2f64.sqrt())).abs() < 1e-9);
             let lambda = 1e-3 * l.cost;
             match trace_dual::solve(&p, &l, lambda, &DualSettings::default()) {
@@ -578,7 +583,9 @@ mod cli {
 
     /// The `lqr`/`design` evidence keys, and the exit code that matches the status.
     fn check_design_json(code: i32, j: &serde_json::Value, what: &str) {
-        let status = j["status"].as_str().unwrap_or_else(|| panic!("{what}: no status"));
+        let status = j["status"]
+            .as_str()
+            .unwrap_or_else(|| panic!("{what}: no status"));
         let ev = &j["evidence"];
         let (rr, lr) = (num(ev, "riccati_residual"), num(ev, "lyapunov_residual"));
         assert!(num(ev, "max_real_closed_loop_eigenvalue") < 0.0, "{what}");
@@ -592,7 +599,10 @@ mod cli {
         );
         if status != "converged" {
             let notes = j["notes"].as_array().expect("notes");
-            assert!(!notes.is_empty(), "{what}: status {status} without a reason");
+            assert!(
+                !notes.is_empty(),
+                "{what}: status {status} without a reason"
+            );
         }
     }
 
@@ -740,7 +750,11 @@ mod cli {
             let stderr = String::from_utf8_lossy(&out.stderr);
             let stdout = String::from_utf8_lossy(&out.stdout);
             assert!(!stderr.contains("panicked"), "{cmd}: {stderr}");
-            assert_ne!(out.status.code(), Some(0), "{cmd}: exit 0 without a solution");
+            assert_ne!(
+                out.status.code(),
+                Some(0),
+                "{cmd}: exit 0 without a solution"
+            );
             assert!(stderr.contains("Riccati"), "{cmd}: {stderr}");
             assert!(!stdout.contains("certified"), "{cmd}: {stdout}");
         }

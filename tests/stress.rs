@@ -91,8 +91,8 @@ fn check_feasible(p: &Problem, nominal: &Lqr, lambda: f64, d: &DesignResult) {
     let m = &p.a + &p.b * k;
     assert!(linalg::max_real_eigenvalue(&m) < 0.0);
     let kt = k - &nominal.k;
-    let pt = linalg::lyap_adjoint(&m, &linalg::symmetrize(&(kt.transpose() * &p.r * &kt)))
-        .expect("P~");
+    let pt =
+        linalg::lyap_adjoint(&m, &linalg::symmetrize(&(kt.transpose() * &p.r * &kt))).expect("P~");
     assert!(pt.residual < 1e-10, "P~ residual {:e}", pt.residual);
     let excess = (&pt.x * &p.v).trace();
     assert!(
@@ -179,7 +179,10 @@ fn sweep_with_failing_points_completes_and_reports_them() {
     let mut not_certified = 0;
     for pt in points {
         let st = pt["status"].as_str().expect("point status");
-        assert!(["certified", "not_certified", "failed"].contains(&st), "{st}");
+        assert!(
+            ["certified", "not_certified", "failed"].contains(&st),
+            "{st}"
+        );
         for key in ["trace", "trace_inverse"] {
             let o = &pt[key];
             let s = o["status"].as_str().expect("outcome status");

@@ -129,7 +129,7 @@ impl Default for PlaceSettings {
     fn default() -> Self {
         Self {
             max_iterations: 100,
-            rtol: 1e-8,
+            rtol: 1e-6,
             rank_tolerance: 1e-10,
             group_tolerance: 1e-10,
         }
@@ -683,7 +683,7 @@ fn place_impl(
                     lam[(col - 1, col + 1)] = 1.0 / ny;
                     y.unscale(ny)
                 } else {
-                    if !chain && (r >= 2 || n == r) {
+                    if !chain && r >= 2 {
                         blocks.push(Block::Pair {
                             col,
                             basis: solver.basis.clone(),

@@ -292,7 +292,7 @@ pub fn simulate_with_noise(
         let max_real = super::place::eigenvalues(mat).map_or(f64::INFINITY, |ev| {
             ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
         });
-        if !(max_real < 0.0) {
+        if max_real.is_nan() || max_real >= 0.0 {
             return Err(SimulationError::NotHurwitz { what, max_real });
         }
     }

@@ -80,6 +80,10 @@ pub const PAPER_TABLE_I: [(&str, [f64; 7]); 3] = [
         [13.80, 31504.0, 9.78, 3.60, 0.351, 0.0707, 0.00003],
     ),
 ];
+/// Smallest `lambda` of the sweep (Figures 1 and 2).
+pub const SWEEP_LAMBDA_MIN: f64 = 1e-5;
+/// Largest `lambda` of the sweep.
+pub const SWEEP_LAMBDA_MAX: f64 = 1.0;
 /// Relative agreement required between the SDP and the dual search on `tr(W V)`.
 pub const AGREEMENT_TRACE: f64 = 1e-6;
 /// Relative agreement required between the SDP and the dual search on `K` (Frobenius).
@@ -984,8 +988,9 @@ fn sweep_stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOu
             );
         }
     };
-    let points = if quick { 7 } else { 20 };
-    let lambdas = sweep::lambda_grid(1e-3, 1.0, points, true);
+    // From below Theorem 2.2's lambda* (1.07e-4 here), so that its bound shows, to 1.
+    let points = if quick { 7 } else { 21 };
+    let lambdas = sweep::lambda_grid(SWEEP_LAMBDA_MIN, SWEEP_LAMBDA_MAX, points, true);
     let base = Params {
         lambda: lambdas[0],
         epsilon: eps,
@@ -1902,8 +1907,10 @@ fn document(res: &Results, figs: &Figures) -> Document {
     stage_status(&mut b, stage("Figures 1-2"));
     if let Some(s) = &res.sweep {
         b.push(p(format!(
-            "{} values of λ from 10⁻³ to 1 (log-spaced). Problem 1 by the dual search (exact; it agrees with Algorithm 1, see below), Problem 2 by Algorithm 2 (scaled split) with the gradient method's values as extra markers; the bounds are Theorem 2 and Proposition 1, checked on every designed gain ({} of {} points certified). λ* of Theorem 2.2 is {}: above it the Theorem 2.2 bound on T is infinite.",
+            "{} values of λ from {} to {} (log-spaced; the range starts below λ* so that Theorem 2.2's bound shows). Problem 1 by the dual search (exact; it agrees with Algorithm 1, see below), Problem 2 by Algorithm 2 (scaled split) with the gradient method's values as extra markers; the bounds are Theorem 2 and Proposition 1, checked on every designed gain ({} of {} points certified). λ* of Theorem 2.2 is {}: above it the Theorem 2.2 bound on T is infinite.",
             s.points.len(),
+            plot::tick_label(SWEEP_LAMBDA_MIN),
+            plot::tick_label(SWEEP_LAMBDA_MAX),
             s.certified_points,
             s.points.len(),
             sig(s.lambda_star, 4)
@@ -2264,7 +2271,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
                 "fig1_tradeoff",
                 &figure1(s),
                 "Figure 1: trade-off between observability and performance, with the Section III bounds",
-                "**Figure 1.** Minimum values of Problem 1 (left, `J₁ = min tr(WV)`) and Problem 2 (right, `T = max tr(W_ε⁻¹V⁻¹)`) over λ on the intuitive example, with the lower bounds of Theorem 2 and Proposition 1.".into(),
+                "**Figure 1.** Minimum values of Problem 1 (left, `J₁ = min tr(WV)`) and Problem 2 (right, `T = max tr(W_ε⁻¹V⁻¹)`) over λ on the intuitive example, with the bounds of Section III: Theorem 2.1's lower bound on J₁, Theorem 2.2's and Proposition 1's upper bounds on T.".into(),
                 &mut files,
                 &mut fig_notes,
             ),

@@ -361,7 +361,12 @@ fn attempts(settings: &CcpSettings) -> Vec<(SdpSettings, Split, Split, &'static 
                 s.eps_abs *= 100.0;
                 s.eps_rel *= 100.0;
                 s.eps_feas *= 100.0;
-                out.push((s.clone(), sp, sy, "100x static regularisation, 100x tolerances"));
+                out.push((
+                    s.clone(),
+                    sp,
+                    sy,
+                    "100x static regularisation, 100x tolerances",
+                ));
             }
             _ if (sp, sy) != (Split::Scaled, Split::Scaled) => {
                 // A rescaled subproblem: the scaled split is another convex majorant that is
@@ -429,7 +434,10 @@ fn solve_subproblem(
         let insane = if ev.p.is_none() {
             Some("A + BK is not Hurwitz".to_string())
         } else if ev.excess > ctx.lambda * (1.0 + tol) {
-            Some(format!("tr((P(K) - P*) V) = {:.6e} exceeds lambda", ev.excess))
+            Some(format!(
+                "tr((P(K) - P*) V) = {:.6e} exceeds lambda",
+                ev.excess
+            ))
         } else if ccp_objective > ev.t * (1.0 + tol) {
             Some(format!(
                 "tr(Y V^-1) = {ccp_objective:.6e} exceeds T(K) = {:.6e}",
@@ -537,24 +545,25 @@ pub fn solve_with_progress(
     let mut inaccurate_noted = false;
     let mut retried = 0usize;
     for j in 1..=settings.max_iterations {
-        let (sub, ev, ip) = match solve_subproblem(&ctx, settings, &lin, &mut notes, &mut retried, j) {
-            Ok(x) => x,
-            Err((msg, ip)) => {
-                ip_total += ip;
-                if j == 1 {
-                    return Err(DesignError::Failed(format!(
-                        "the first subproblem (17) failed: {msg}"
-                    )));
-                }
-                notes.push(format!(
+        let (sub, ev, ip) =
+            match solve_subproblem(&ctx, settings, &lin, &mut notes, &mut retried, j) {
+                Ok(x) => x,
+                Err((msg, ip)) => {
+                    ip_total += ip;
+                    if j == 1 {
+                        return Err(DesignError::Failed(format!(
+                            "the first subproblem (17) failed: {msg}"
+                        )));
+                    }
+                    notes.push(format!(
                     "subproblem {j} failed after {} retries: {msg}; returning the best feasible \
                      iterate",
                     settings.retries
                 ));
-                status = Status::SolverFailedAfterProgress;
-                break;
-            }
-        };
+                    status = Status::SolverFailedAfterProgress;
+                    break;
+                }
+            };
         ip_total += ip;
         ccp_iterations = j;
         residuals = (Some(sub.sol.primal_residual), Some(sub.sol.dual_residual));

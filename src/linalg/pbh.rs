@@ -59,9 +59,7 @@ pub fn uncontrollable_modes(a: &Mat, b: &Mat, tol: f64) -> Result<Vec<(f64, f64)
         what: "Schur decomposition of A (PBH test)",
         iterations: 0,
     })?;
-    let scale = (a.norm_squared() + b.norm_squared())
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
+    let scale = frobenius(a, b).max(f64::MIN_POSITIVE);
     let threshold = tol * scale;
     let radius = CLUSTER_RADIUS * a.norm().max(1.0);
     let mut out = Vec::new();
@@ -157,9 +155,7 @@ pub fn pbh_margin(a: &Mat, b: &Mat, l: (f64, f64)) -> Result<f64, LinalgError> {
     if n == 0 {
         return Ok(f64::INFINITY);
     }
-    let scale = (a.norm_squared() + b.norm_squared())
-        .sqrt()
-        .max(f64::MIN_POSITIVE);
+    let scale = frobenius(a, b).max(f64::MIN_POSITIVE);
     Ok(pbh_sigma_min(a, b, Complex::new(l.0, l.1))? / scale)
 }
 
@@ -167,13 +163,26 @@ pub fn pbh_margin(a: &Mat, b: &Mat, l: (f64, f64)) -> Result<f64, LinalgError> {
 fn pbh_sigma_min(a: &Mat, b: &Mat, l: Complex<f64>) -> Result<f64, LinalgError> {
     let n = a.nrows();
     let m = b.ncols();
+    // Work on [A - lI, B] / s with entries of order 1: with entries near f64::MAX the pencil
+    // (or the SVD's intermediate norms) overflows, and nalgebra's SVD panics on NaN.
+    let s = a.amax().max(b.amax()).max(l.re.abs()).max(l.im.abs());
+    if !(s.is_finite() && l.re.is_finite() && l.im.is_finite()) {
+        return Err(LinalgError::NonFinite {
+            what: "[A - lI, B] (PBH test)",
+        });
+    }
+    let s = if s > 0.0 { s } else { 1.0 };
+    // Entries below 1e-150 (relative) are flushed to zero: they cannot change sigma_min at
+    // working precision, and their squares underflow inside the Householder steps (0/0 = NaN).
+    let flush = |x: f64| if x.abs() < 1e-150 { 0.0 } else { x };
     let mut pencil = DMatrix::<Complex<f64>>::from_fn(n, n + m, |i, j| {
         if j < n {
-            Complex::new(a[(i, j)], 0.0)
+            Complex::new(flush(a[(i, j)] / s), 0.0)
         } else {
-            Complex::new(b[(i, j - n)], 0.0)
+            Complex::new(flush(b[(i, j - n)] / s), 0.0)
         }
     });
+    let l = Complex::new(flush(l.re / s), flush(l.im / s));
     for i in 0..n {
         pencil[(i, i)] -= l;
     }
@@ -184,11 +193,20 @@ fn pbh_sigma_min(a: &Mat, b: &Mat, l: Complex<f64>) -> Result<f64, LinalgError> 
             iterations: SVD_MAX_ITER,
         })?;
     // n x (n + m) with m >= 0: exactly n singular values; the smallest decides the rank.
-    Ok(svd
+    Ok(s * svd
         .singular_values
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min))
+}
+
+/// `||[A, B]||_F` without overflow (scaled by the largest entry).
+fn frobenius(a: &Mat, b: &Mat) -> f64 {
+    let s = a.amax().max(b.amax());
+    if s == 0.0 || !s.is_finite() {
+        return s;
+    }
+    s * ((a / s).norm_squared() + (b / s).norm_squared()).sqrt()
 }
 
 /// Single-linkage clusters (indices into `eig`) of points closer than `radius`.

@@ -42,6 +42,10 @@ use std::time::Instant;
 /// Relative asymmetry `||M - M'||_F / ||M||_F` above which `Q` or `R` is rejected.
 pub const SYMMETRY_TOL: f64 = 1e-10;
 
+/// `R` is refused as singular when `lambda_min(R) <= R_PD_TOL * lambda_max(R)` (the problem
+/// files' `PD_TOL`).
+pub const R_PD_TOL: f64 = 1e-14;
+
 /// A stabilizing CARE solution with its evidence.
 #[derive(Debug, Clone)]
 pub struct Care {
@@ -104,16 +108,27 @@ pub fn care(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Care, LinalgError> {
 /// `G = B R^-1 B'`, formed as `F F'` with `F = B L^-T`, `L L' = R` (Cholesky): exactly symmetric
 /// and positive semidefinite.
 pub fn riccati_g(b: &Mat, r: &Mat) -> Result<Mat, LinalgError> {
-    let f = g_factor(b, r)?;
+    let (f, _) = g_factor(b, r)?;
     Ok(symmetrize(&matmul(&f, &f.transpose())))
 }
 
 fn cholesky(r: &Mat) -> Result<nalgebra::Cholesky<f64, nalgebra::Dyn>, LinalgError> {
-    nalgebra::Cholesky::new(symmetrize(r)).ok_or(LinalgError::NotPositive {
+    let ev = super::sym_eigenvalues(r);
+    let (max, min) = (
+        ev.first().copied().unwrap_or(0.0),
+        ev.last().copied().unwrap_or(0.0),
+    );
+    let not_pd = LinalgError::NotPositive {
         what: "R",
         kind: "",
-        min_eig: super::min_sym_eigenvalue(r),
-    })
+        min_eig: min,
+    };
+    // A singular R (e.g. rank-deficient PSD) can pass Cholesky on a rounding-level pivot; the
+    // CARE solved would then be for a different R, with a residual that looks perfect.
+    if !r.is_empty() && (min.is_nan() || min <= R_PD_TOL * max) {
+        return Err(not_pd);
+    }
+    nalgebra::Cholesky::new(symmetrize(r)).ok_or(not_pd)
 }
 
 /// Residual matrix `A'X + XA - XGX + Q` and the scaled residual (module docs), with `G = F F'`.
@@ -135,14 +150,13 @@ fn residual_parts(a: &Mat, f: &Mat, q: &Mat, x: &Mat) -> (Mat, f64) {
     (res, rel)
 }
 
-/// `G = F F'` with `F = B L^-T`, `L L' = R` (Cholesky).
-fn g_factor(b: &Mat, r: &Mat) -> Result<Mat, LinalgError> {
-    let chol = cholesky(r)?;
-    let lt_inv_bt = chol
-        .l()
+/// `G = F F'` with `F = B L^-T`, `L L' = R` (Cholesky); returns `(F, L)`.
+fn g_factor(b: &Mat, r: &Mat) -> Result<(Mat, Mat), LinalgError> {
+    let l = cholesky(r)?.l();
+    let lt_inv_bt = l
         .solve_lower_triangular(&b.transpose())
         .ok_or(LinalgError::Singular { what: "R" })?;
-    Ok(lt_inv_bt.transpose())
+    Ok((lt_inv_bt.transpose(), l))
 }
 
 /// Scaled CARE residual for a candidate symmetric `X` with an explicit `G` (module docs).
@@ -159,10 +173,11 @@ pub fn care_residual(a: &Mat, g: &Mat, q: &Mat, x: &Mat) -> f64 {
     }
 }
 
-/// Validated inputs: `G = F F'`, its factor `F`, symmetrised `Q`.
+/// Validated inputs: `G = F F'`, its factor `F`, the Cholesky factor `L` of `R`, symmetrised `Q`.
 struct Problem {
     g: Mat,
     f: Mat,
+    l: Mat,
     q: Mat,
 }
 
@@ -189,10 +204,11 @@ fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Problem, LinalgError> 
             return Err(LinalgError::NotSymmetric { what, asymmetry });
         }
     }
-    let f = g_factor(b, r)?;
+    let (f, l) = g_factor(b, r)?;
     Ok(Problem {
         g: symmetrize(&matmul(&f, &f.transpose())),
         f,
+        l,
         q: symmetrize(q),
     })
 }
@@ -206,7 +222,7 @@ pub fn care_with(
     settings: &CareSettings,
 ) -> Result<Care, LinalgError> {
     let start = Instant::now();
-    let Problem { g, f, q } = validate(a, b, q, r)?;
+    let Problem { g, f, l, q } = validate(a, b, q, r)?;
     let n = a.nrows();
     if n == 0 {
         return Ok(Care {
@@ -231,7 +247,7 @@ pub fn care_with(
         let (w, its) = hamiltonian_sign(a, &gs, &qs, settings.max_sign_iterations, kernel)?;
         let y = graph_solution(&w, n)?;
         let (y, steps) = newton_refine(a, &fs, &qs, y, settings, false)?;
-        finish(a, b, r, &f, &q, y * s, s, its, steps, settings, start)
+        finish(a, &f, &l, &q, y * s, s, its, steps, settings, start)
     };
     if n >= SYMMETRIC_KERNEL_MIN_N {
         match attempt(SignKernel::Symmetric) {
@@ -267,21 +283,20 @@ pub fn care_warm_with(
     settings: &CareSettings,
 ) -> Result<Care, LinalgError> {
     let start = Instant::now();
-    let Problem { f, q, .. } = validate(a, b, q, r)?;
+    let Problem { f, l, q, .. } = validate(a, b, q, r)?;
     let n = a.nrows();
     check_square(x0, n, "X0")?;
     check_finite(x0, "X0")?;
     let (x, newton_steps) = newton_refine(a, &f, &q, symmetrize(x0), settings, true)?;
-    finish(a, b, r, &f, &q, x, 1.0, 0, newton_steps, settings, start)
+    finish(a, &f, &l, &q, x, 1.0, 0, newton_steps, settings, start)
 }
 
 /// Certify a candidate (stabilizing, small residual) and assemble the result.
 #[allow(clippy::too_many_arguments)]
 fn finish(
     a: &Mat,
-    b: &Mat,
-    r: &Mat,
     f: &Mat,
+    l: &Mat,
     q: &Mat,
     x: Mat,
     scaling: f64,
@@ -315,7 +330,11 @@ fn finish(
             ),
         });
     }
-    let gain = cholesky(r)?.solve(&b.transpose()) * &x;
+    // gain = R^-1 B'X = L^-T (F'X)
+    let gain = l
+        .transpose()
+        .solve_upper_triangular(&matmul(&f.transpose(), &x))
+        .ok_or(LinalgError::Singular { what: "R" })?;
     Ok(Care {
         x,
         gain,
