@@ -69,7 +69,8 @@ struct Point {
 ///
 /// `warm` is the CARE solution at another multiplier: `G = B R^-1 B'` does not depend on `nu`,
 /// so its gain is stabilizing for every `nu` and Newton–Kleinman from it (a few Lyapunov
-/// solves) replaces the sign-function iteration; on any failure the cold solver is used.
+/// solves) replaces the sign-function iteration for small `n`; on any failure the cold solver
+/// is used.
 fn evaluate_nu(
     problem: &Problem,
     nominal: &Lqr,
@@ -79,6 +80,8 @@ fn evaluate_nu(
     let ctc = problem.c.transpose() * &problem.c;
     let qn = &problem.q + ctc / nu;
     let (a, b, r) = (&problem.a, &problem.b, &problem.r);
+    // Above n ~ 160 a Lyapunov solve costs about two sign steps, so the cold solver wins.
+    let warm = warm.filter(|_| problem.n() < 160);
     let sol = match warm.map(|x0| linalg::riccati::care_warm(a, b, &qn, r, x0)) {
         Some(Ok(sol)) => sol,
         _ => linalg::care(a, b, &qn, r)?,
