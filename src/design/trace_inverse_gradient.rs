@@ -16,11 +16,13 @@
 //! feasible result is returned). A final 1-D search along `grad ln T` puts the excess on `lambda`
 //! to within [`BOUNDARY_TOLERANCE`] (relative) when the constraint is active.
 //!
-//! **Inner solver.** By default a trust-region Newton–CG method (Steihaug–Toint) with exact
+//! **Inner solver.** For small gains ([`InnerSolver::Auto`]) a trust-region Newton–CG method
+//! (Steihaug–Toint) with exact
 //! Hessian products ([`InnerSolver::TrustRegionNewton`]): `-ln T` has many directions of negative
 //! curvature (at an L-BFGS end point on `rand_n20`, about 40% of the Hessian's eigenvalues are
 //! negative, the rest span 1e-8..1e4), which a quasi-Newton method cannot follow and on which
-//! L-BFGS with a weak-Wolfe line search ([`InnerSolver::Lbfgs`], kept as an option) crawls.
+//! L-BFGS with a weak-Wolfe line search ([`InnerSolver::Lbfgs`]) crawls; for larger gains
+//! L-BFGS is used anyway, since each CG step costs four Lyapunov solves.
 //! The trust region is measured in the excess metric `tr(Z* dK' R dK)` of Lemma 1 plus the
 //! constraint normal scaled by the slack (see `TrNorm`), which is also the CG preconditioner.
 //!
@@ -76,12 +78,19 @@ const MU_FLOOR: f64 = 1e-20;
 /// The solver of each barrier stage.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum InnerSolver {
+    /// [`InnerSolver::TrustRegionNewton`] when `K` has at most [`NEWTON_MAX_ENTRIES`] entries,
+    /// [`InnerSolver::Lbfgs`] above (each CG step costs four Lyapunov solves, which does not pay
+    /// off for large gains: on `rand_n20` Newton–CG takes ~6x longer than L-BFGS for the same `T`).
+    Auto,
     /// Trust-region Newton–CG (Steihaug–Toint) with exact Hessian products: follows negative
     /// curvature, which `-ln T` has plenty of.
     TrustRegionNewton,
     /// L-BFGS with a weak-Wolfe line search (cheaper steps, no negative curvature).
     Lbfgs,
 }
+
+/// Largest number of gain entries for which [`InnerSolver::Auto`] picks Newton–CG.
+pub const NEWTON_MAX_ENTRIES: usize = 64;
 
 /// Settings of the barrier quasi-Newton method.
 #[derive(Debug, Clone)]
@@ -137,7 +146,7 @@ impl Default for GradientSettings {
             stage_iterations: 500,
             stall_tolerance: 1e-9,
             stall_iterations: 5,
-            inner: InnerSolver::TrustRegionNewton,
+            inner: InnerSolver::Auto,
             cg_iterations: 50,
             precondition: true,
             record_history: true,
@@ -747,6 +756,8 @@ impl Run<'_> {
         match self.settings.inner {
             InnerSolver::TrustRegionNewton => self.optimise_newton(x0),
             InnerSolver::Lbfgs => self.optimise_lbfgs(x0),
+            InnerSolver::Auto if x0.p.k.len() <= NEWTON_MAX_ENTRIES => self.optimise_newton(x0),
+            InnerSolver::Auto => self.optimise_lbfgs(x0),
         }
     }
 
