@@ -221,7 +221,7 @@ C = [[1.0, 0.0]]
 [weights]
 Q = 0.2
 R = 1.0
-V = [[0.5, 0.4999999999995], [0.4999999999995, 0.5]]
+V = [[0.5, 0.499999999999], [0.499999999999, 0.5]]
 "#;
 
 /// `V` with condition number 1e12 (eigenvalues 1 and 1e-12, rotated by 45 degrees) from a
@@ -311,7 +311,13 @@ fn problem2_eps_1e9_small_iteration_cap() {
     let rg = verify(&p, &nominal, lambda, &g, eps);
     let c = ccp(&p, &nominal, lambda, eps, 3);
     let rc = verify(&p, &nominal, lambda, &c, eps);
-    assert_eq!(c.solver.iterations <= 3, true, "{}", c.solver.iterations);
+    // `solver.iterations` counts interior-point iterations; the CCP iterates are the history
+    // (starting point included).
+    let ccp_iterates = c.history.as_ref().map_or(0, |h| h.len());
+    assert!(
+        ccp_iterates <= 4,
+        "{ccp_iterates} CCP iterates with a cap of 3"
+    );
     if c.status != Status::Converged {
         assert_eq!(c.status, Status::MaxIterations, "{:?}", c.notes);
     }
@@ -672,7 +678,7 @@ mod cli {
         assert_eq!(code, 0);
         assert_eq!(j["status"], "certified");
         assert!(num(&j, "riccati_residual") < 1e-10);
-        assert!(num(&j["constants"], "lyapunov_residual") < 1e-10);
+        assert!(num(&j, "lyapunov_residual") < 1e-10);
     }
 
     #[test]

@@ -1856,7 +1856,7 @@ fn document(res: &Results, figs: &Figures) -> Document {
                         format!(
                             "{} (excess {})",
                             sig(t.paper_gain, 6),
-                            sig(t.paper_gain_lq_excess, 4)
+                            sig(t.paper_gain_lq_excess, 6)
                         ),
                         opt_sig(t.gradient, 6),
                         t.brute_force.map_or("—".into(), |v| sig(v, 6)),
