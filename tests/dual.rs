@@ -82,11 +82,11 @@ fn intuitive_example_matches_a_brute_force_search_over_the_gain() {
         let mut arg = center;
         for i in -50..=50 {
             let th = center + width * i as f64 / 50.0;
-            if let Some(v) = boundary(th) {
-                if v < best {
-                    best = v;
-                    arg = th;
-                }
+            if let Some(v) = boundary(th)
+                && v < best
+            {
+                best = v;
+                arg = th;
             }
         }
         center = arg;

@@ -6,7 +6,7 @@
 //! `tests/data/fuzz/solvers/*` (the `solvers` target's byte encoding, see `harness::decode`).
 //! The tests below spell out what each found bug was, on the decoded matrices.
 
-#[allow(dead_code)]
+#[allow(dead_code, clippy::neg_cmp_op_on_partial_ord)]
 #[path = "../fuzz/src/harness.rs"]
 mod harness;
 
