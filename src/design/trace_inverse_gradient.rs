@@ -1116,11 +1116,14 @@ pub fn solve(
     run.notes.push(format!(
         "best start: {name}; KKT stationarity {kkt:.2e}, multiplier estimate {nu:.3e}"
     ));
-    let mut status = if kkt <= settings.tolerance || out.stalled {
-        Status::Converged
-    } else {
-        Status::MaxIterations
-    };
+    // A stall only counts as convergence near a KKT point: an ill-conditioned crawl with a large
+    // stationarity measure is reported as not converged, never as a certified optimum.
+    let mut status =
+        if kkt <= settings.tolerance || (out.stalled && kkt <= 1e3 * settings.tolerance) {
+            Status::Converged
+        } else {
+            Status::MaxIterations
+        };
     if status == Status::MaxIterations {
         run.notes.push(format!(
             "stopped {} with KKT stationarity {kkt:.2e} > tolerance {:.1e}",
