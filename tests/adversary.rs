@@ -341,9 +341,9 @@ fn single_input_jordan_chains() {
 fn admire() -> (Mat, Mat) {
     let text = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../shared/data/admire.json"
+        "/tests/data/admire.json"
     ))
-    .expect("read /work/shared/data/admire.json");
+    .expect("read tests/data/admire.json (a copy of the shared ADMIRE data)");
     let v: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
     let mat = |key: &str| {
         let rows: Vec<Vec<f64>> = serde_json::from_value(v[key].clone()).expect("matrix");
