@@ -3,10 +3,11 @@
 //! `Q = R = V = I`, `lambda = 0.1 J*`, `eps = 1e-4` (the files `examples/random/rand_n{5,10,20}.toml`
 //! when present, otherwise the same recipe with a fixed seed).
 //!
-//! - `ccp_iteration/n`: one subproblem (17) from `K*` (build + Clarabel + Lyapunov re-evaluation),
-//!   i.e. the time per CCP iteration;
-//! - `ccp_total/n`: a whole run with the scaled split (`delta = 1e-3`, relative rule `1e-6`,
-//!   at most 100 iterations); the iteration count and status of each size are printed once.
+//! - `ccp_iteration/{paper,whitened}/n`: one subproblem (17) from `K*` (build + Clarabel +
+//!   Lyapunov re-evaluation), i.e. the time per CCP iteration, for two splits;
+//! - `ccp_total/n`: a whole run with the whitened split (`delta = 1e-3`, relative rule `1e-3`,
+//!   at most 100 iterations); each size's iterations, status and seconds are printed once, and
+//!   runs longer than 20 s are only timed once.
 //!
 //! `cargo bench --bench ccp` takes a few minutes on 2 cores; `ADVOBS_BENCH_SIZES=5,10` picks sizes.
 
@@ -63,12 +64,12 @@ fn problem(n: usize) -> (Problem, Lqr) {
     (p, nominal)
 }
 
-fn settings() -> CcpSettings {
+fn settings(split: Split) -> CcpSettings {
     CcpSettings {
         epsilon: 1e-4,
-        split: Split::Scaled,
-        p_split: Split::Scaled,
-        relative_delta: Some(1e-6),
+        split,
+        p_split: split,
+        relative_delta: Some(1e-3),
         max_iterations: 100,
         ..Default::default()
     }
@@ -80,50 +81,68 @@ fn configure(group: &mut criterion::BenchmarkGroup<'_, criterion::measurement::W
     group.measurement_time(Duration::from_secs(5));
 }
 
+/// One subproblem from `K*` (the first iteration), for the paper's and the whitened split.
 fn bench_iteration(c: &mut Criterion) {
     let mut group = c.benchmark_group("ccp_iteration");
     configure(&mut group);
     for n in sizes() {
         let (p, nominal) = problem(n);
         let lambda = 0.1 * nominal.cost;
-        let s = CcpSettings {
-            max_iterations: 1,
-            ..settings()
-        };
-        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |bch, _| {
-            bch.iter(|| black_box(ccp::solve(&p, &nominal, lambda, &s).ok()))
-        });
+        for split in [Split::Paper, Split::Whitened] {
+            let s = CcpSettings {
+                max_iterations: 1,
+                ..settings(split)
+            };
+            let id = BenchmarkId::new(format!("{split:?}").to_lowercase(), n);
+            group.bench_with_input(id, &n, |bch, _| {
+                bch.iter(|| black_box(ccp::solve(&p, &nominal, lambda, &s).ok()))
+            });
+        }
     }
     group.finish();
 }
 
+/// Print one whole run's iterations, status, seconds and T.
+fn report_run(n: usize, split: Split) -> f64 {
+    let (p, nominal) = problem(n);
+    let lambda = 0.1 * nominal.cost;
+    let t0 = Instant::now();
+    let r = ccp::solve(&p, &nominal, lambda, &settings(split));
+    let secs = t0.elapsed().as_secs_f64();
+    match r {
+        Ok(r) => {
+            let hist = r.history.as_deref().unwrap_or(&[]);
+            let its = hist.len().saturating_sub(1);
+            eprintln!(
+                "ccp n = {n} ({split:?} split): {its} iterations, {:?}, {secs:.2} s total, \
+                 {:.3} s/iteration, {} interior-point iterations, T: {:.4e} -> {:.4e}, \
+                 slack/lambda {:.2e}",
+                r.status,
+                secs / its.max(1) as f64,
+                r.solver.iterations,
+                hist.first().map_or(f64::NAN, |x| x.t),
+                r.metrics.trace_weps_inv_vinv.unwrap_or(f64::NAN),
+                r.constraint_slack / lambda
+            );
+        }
+        Err(e) => eprintln!("ccp n = {n} ({split:?} split): failed after {secs:.2} s: {e}"),
+    }
+    secs
+}
+
+/// Whole runs (whitened split, relative rule 1e-3). Runs longer than 20 s are timed once and
+/// printed instead of sampled.
 fn bench_total(c: &mut Criterion) {
     let mut group = c.benchmark_group("ccp_total");
     configure(&mut group);
     for n in sizes() {
+        let secs = report_run(n, Split::Whitened);
+        if secs > 20.0 {
+            continue;
+        }
         let (p, nominal) = problem(n);
         let lambda = 0.1 * nominal.cost;
-        let s = settings();
-        let t0 = Instant::now();
-        match ccp::solve(&p, &nominal, lambda, &s) {
-            Ok(r) => {
-                let h = r.history.as_ref().map_or(0, |h| h.len().saturating_sub(1));
-                let secs = t0.elapsed().as_secs_f64();
-                eprintln!(
-                    "ccp n = {n}: {h} iterations, {:?}, {secs:.2} s total, {:.3} s/iteration, \
-                     {} interior-point iterations, T: {:.4e} -> {:.4e}",
-                    r.status,
-                    secs / h.max(1) as f64,
-                    r.solver.iterations,
-                    r.history
-                        .as_ref()
-                        .and_then(|h| h.first())
-                        .map_or(f64::NAN, |x| x.t),
-                    r.metrics.trace_weps_inv_vinv.unwrap_or(f64::NAN)
-                );
-            }
-            Err(e) => eprintln!("ccp n = {n}: failed: {e}"),
-        }
+        let s = settings(Split::Whitened);
         group.bench_with_input(BenchmarkId::from_parameter(n), &n, |bch, _| {
             bch.iter(|| black_box(ccp::solve(&p, &nominal, lambda, &s).ok()))
         });

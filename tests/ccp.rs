@@ -267,6 +267,67 @@ fn intuitive_lambda_01_scaled_split_exact_relinearisation_is_monotone_in_t() {
     assert!(t_of(&r) >= 0.99 * BRUTE_FORCE_T_01, "T = {}", t_of(&r));
 }
 
+#[test]
+fn intuitive_lambda_01_whitened_split_reaches_the_brute_force_optimum() {
+    let (p, nominal) = load("intuitive.toml");
+    let (lambda, eps) = (0.1, 1e-4);
+    for exact in [false, true] {
+        let s = CcpSettings {
+            epsilon: eps,
+            max_iterations: 60,
+            split: Split::Whitened,
+            p_split: Split::Whitened,
+            relinearize_at_exact: exact,
+            ..Default::default()
+        };
+        let r = ccp::solve(&p, &nominal, lambda, &s).unwrap();
+        assert_eq!(r.status, Status::Converged, "notes: {:?}", r.notes);
+        check_run(&r, &p, &nominal, lambda, eps);
+        let t = t_of(&r);
+        assert!(t >= 0.9999 * BRUTE_FORCE_T_01, "T = {t}");
+        assert!(
+            t <= BRUTE_FORCE_T_01 * 1.0001,
+            "T = {t} above the brute-force optimum"
+        );
+        let h = r.history.as_ref().unwrap();
+        assert!(h.len() - 1 <= 30, "{} iterations", h.len() - 1);
+        assert_trace_y_monotone(h);
+        assert_majorised(h);
+        if exact {
+            for w in h.windows(2) {
+                assert!(
+                    w[1].t >= w[0].t * (1.0 - 1e-6),
+                    "T fell {} -> {}",
+                    w[0].t,
+                    w[1].t
+                );
+            }
+        }
+        // No subproblem needed a retry.
+        assert!(
+            !r.notes.iter().any(|n| n.contains("retry")),
+            "{:?}",
+            r.notes
+        );
+    }
+    // lambda = 0.01: the paper's matrix again.
+    let s = CcpSettings {
+        split: Split::Whitened,
+        p_split: Split::Whitened,
+        max_iterations: 60,
+        ..Default::default()
+    };
+    let r = ccp::solve(&p, &nominal, 0.01, &s).unwrap();
+    assert_eq!(r.status, Status::Converged);
+    check_run(&r, &p, &nominal, 0.01, eps);
+    let d = max_abs_diff(&r.metrics.closed_loop, &paper_closed_loop_001());
+    assert!(
+        d < 5e-4,
+        "A + BK_hat = {} differs by {d}",
+        r.metrics.closed_loop
+    );
+}
+
 /// The paper's split at `lambda = 0.1`: `tr(Y)` creeps up by tens per iteration, so the absolute
 /// rule is not met within the cap; the best feasible iterate is returned, feasible and below the
 /// brute-force optimum. With the relative rule the run stops on its own.
@@ -383,7 +444,7 @@ fn bad_parameters_are_errors() {
 /// ADMIRE (Section V-B, Table I): Algorithm 2 with the paper's parameters drives the smallest
 /// eigenvalue of `W` down by more than 10x while the other four barely move, and `T` rises with
 /// it. (This model's nominal numbers differ from the paper's; see examples/admire.toml.)
-fn admire_run(split: Split) -> DesignResult {
+fn admire_run(split: Split, p_split: Split) -> DesignResult {
     let (p, nominal) = load("admire.toml");
     let (lambda, eps) = (1.0, 1e-5);
     let s = CcpSettings {
@@ -391,6 +452,7 @@ fn admire_run(split: Split) -> DesignResult {
         delta: 10.0,
         max_iterations: 200,
         split,
+        p_split,
         ..Default::default()
     };
     let r = ccp::solve(&p, &nominal, lambda, &s).unwrap();
@@ -399,9 +461,9 @@ fn admire_run(split: Split) -> DesignResult {
     let k0 = metrics::evaluate(&p, &nominal, &nominal.k, Some(eps)).unwrap();
     let h = r.history.as_ref().unwrap();
     eprintln!(
-        "ADMIRE ({split:?} split): {} iterations; K*: tr W = {:.4}, tr W^-1 = {:.2}, T = {:.2}, \
+        "ADMIRE ({split:?}/{p_split:?} split): {} iterations; K*: tr W = {:.4}, tr W^-1 = {:.2}, T = {:.2}, \
          eig W = {:.4?}; result: tr W = {:.4}, tr W^-1 = {:.2}, T = {:.2}, eig W = {:.4?}, \
-         excess = {:.6}",
+         excess = {:.6}; smallest eigenvalue of W {:.4e} -> {:.4e}",
         h.len() - 1,
         k0.trace_w,
         k0.trace_winv.unwrap(),
@@ -411,7 +473,9 @@ fn admire_run(split: Split) -> DesignResult {
         r.metrics.trace_winv.unwrap(),
         t_of(&r),
         r.metrics.gramian_eigenvalues,
-        r.metrics.lq_excess
+        r.metrics.lq_excess,
+        k0.gramian_eigenvalues[4],
+        r.metrics.gramian_eigenvalues[4]
     );
     let (e0, e1) = (&k0.gramian_eigenvalues, &r.metrics.gramian_eigenvalues);
     assert!(
@@ -435,14 +499,17 @@ fn admire_run(split: Split) -> DesignResult {
 
 #[test]
 fn admire_paper_split_drives_the_smallest_eigenvalue_down() {
-    let r = admire_run(Split::Paper);
+    let r = admire_run(Split::Paper, Split::Paper);
     assert_trace_y_monotone(r.history.as_ref().unwrap());
 }
 
 #[test]
-fn admire_scaled_split_drives_the_smallest_eigenvalue_down() {
-    let r = admire_run(Split::Scaled);
-    assert_trace_y_monotone(r.history.as_ref().unwrap());
+fn admire_scaled_and_whitened_splits_drive_the_smallest_eigenvalue_down() {
+    for split in [Split::Scaled, Split::Whitened] {
+        let r = admire_run(split, split);
+        assert_trace_y_monotone(r.history.as_ref().unwrap());
+        assert_majorised(r.history.as_ref().unwrap());
+    }
 }
 
 /// `advobs design --objective trace-inverse` (Algorithm 2 is its default method): the JSON of

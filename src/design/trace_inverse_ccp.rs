@@ -21,6 +21,16 @@
 //! [`Split::Scaled`] uses `b_j = tr(Y_j)/n` (and `a_j = tr(P_j)/n` for LMI1), which keeps the LMI
 //! blocks of the size of `Y` instead of `||Y||^2` once `Y = W_eps^-1` spreads over decades.
 //!
+//! **Whitened split** (beyond the paper). For any invertible `N`,
+//! `YM' + MY = [(MN + YN^-1)(MN + YN^-1)' - (MN - YN^-1)(MN - YN^-1)'] / 2` (`N = sqrt(b) I` is
+//! the scaled split). [`Split::Whitened`] takes `N = Y_j^{1/2}`: written in
+//! `Y^ = Y_j^{-1/2} Y Y_j^{-1/2}` (so `Y^_j = I`) and congruence-transformed by `Y_j^{-1/2}`,
+//! LMI2 is the paper's LMI2 for `M_y = Y_j^{-1/2} M Y_j^{1/2}`, `G^ = Y_j^{1/2} G Y_j^{1/2}`,
+//! with every direction of `Y` of size one however many decades `W_eps^-1` spans. LMI1 likewise
+//! with `P^ = P_j^{-1/2} P P_j^{-1/2}`. It is again a convex majorant tight at the iterate, so
+//! everything below holds for it. On the intuitive example at `lambda = 0.1` it reaches the
+//! brute-force optimum in about ten iterations, where the paper's split needs hundreds.
+//!
 //! **Why the iterates are feasible.** By Schur complements LMI1 implies
 //! `M'P + PM + Q + K'RK ⪯ 0`, so `P ⪰ P(K)` and `tr((P(K) - P*) V) <= lambda`; LMI2 implies
 //! `YM' + MY + Y G Y ⪯ 0`, so (for `Y ≻ 0`) `Y ⪯ W_eps(K)^-1` and `tr(Y V^-1) <= T(K)`. Each
@@ -58,6 +68,11 @@ pub enum Split {
     /// Scaled split `[(aM+Y)(aM+Y)' - (aM-Y)(aM-Y)'] / (2a)` with `a_j = tr(Y_j)/n` (for LMI1,
     /// `a_j = tr(P_j)/n`), re-chosen at every iterate.
     Scaled,
+    /// Whitened split: the paper's split written in `Y^ = Y_j^{-1/2} Y Y_j^{-1/2}` (for LMI1,
+    /// `P^ = P_j^{-1/2} P P_j^{-1/2}`), i.e. `YM' + MY = [(MN + YN^-1)(MN + YN^-1)' -
+    /// (MN - YN^-1)(MN - YN^-1)'] / 2` with `N = Y_j^{1/2}`, which balances every direction
+    /// of `Y` (the scaled split is `N = sqrt(a) I`).
+    Whitened,
 }
 
 /// Settings of Algorithm 2.
@@ -84,8 +99,8 @@ pub struct CcpSettings {
     /// Settings of the conic solver (Clarabel) for each subproblem.
     pub sdp: SdpSettings,
     /// Retries of a failed subproblem (at most 3): 100x stronger static regularisation; then
-    /// also 100x looser tolerances; then the subproblem rescaled by the scaled split (when a
-    /// paper split is in use).
+    /// also 100x looser tolerances; then the subproblem rescaled by the whitened split (unless
+    /// it is already in use).
     pub retries: usize,
     /// A subproblem's answer is rejected (and the next retry tried) when, recomputed from its
     /// `K`, `A + BK` is not Hurwitz, the excess exceeds `lambda (1 + tol)`, or
@@ -252,79 +267,183 @@ struct SubSolution {
     sol: Solution,
 }
 
-/// The split constant: 1 for the paper's split, `tr(X)/n` (floored) for the scaled one.
-fn split_scale(split: Split, x: &Mat) -> f64 {
-    match split {
-        Split::Paper => 1.0,
-        Split::Scaled => {
-            let a = x.trace() / x.nrows().max(1) as f64;
-            if a.is_finite() && a > 1e-8 { a } else { 1.0 }
+/// A congruence `X = S X^ S` of a symmetric variable (`S` symmetric positive definite), with
+/// `S^-1`: the split of (17) is written in the variable `X^`.
+#[derive(Debug, Clone)]
+struct Whitening {
+    s: Mat,
+    s_inv: Mat,
+    /// `Some(c)` when `S = c I`: the SDP then keeps `X` itself as its variable (`X^ = X / c^2`).
+    scalar: Option<f64>,
+}
+
+impl Whitening {
+    fn scalar(c: f64, n: usize) -> Self {
+        Self {
+            s: Mat::identity(n, n) * c,
+            s_inv: Mat::identity(n, n) / c,
+            scalar: Some(c),
+        }
+    }
+
+    /// The whitening of `split` at the iterate `x` (`P_j` or `Y_j`): `I` (paper),
+    /// `sqrt(tr(x)/n) I` (scaled), `x^{1/2}` (whitened; scaled when `x` is nearly singular).
+    fn of(split: Split, x: &Mat) -> Self {
+        let n = x.nrows();
+        let scaled = || {
+            let a = x.trace() / n.max(1) as f64;
+            Self::scalar(
+                if a.is_finite() && a > 1e-8 {
+                    a.sqrt()
+                } else {
+                    1.0
+                },
+                n,
+            )
+        };
+        match split {
+            Split::Paper => Self::scalar(1.0, n),
+            Split::Scaled => scaled(),
+            Split::Whitened => {
+                let ev = linalg::sym_eigenvalues(x);
+                let (max, min) = (ev.first().copied(), ev.last().copied());
+                match (max, min) {
+                    (Some(max), Some(min)) if max.is_finite() && min > 1e-12 * max => {
+                        let s = linalg::sym_sqrt(x);
+                        match linalg::psd::spd_inverse(&s) {
+                            Some(s_inv) => Self {
+                                s,
+                                s_inv,
+                                scalar: None,
+                            },
+                            None => scaled(),
+                        }
+                    }
+                    _ => scaled(),
+                }
+            }
+        }
+    }
+
+    /// `S^-1 X S^-1` (symmetric).
+    fn to_hat(&self, x: &Mat) -> Mat {
+        linalg::symmetrize(&(&self.s_inv * x * &self.s_inv))
+    }
+
+    /// `S X^ S` (symmetric).
+    fn from_hat(&self, x: &Mat) -> Mat {
+        linalg::symmetrize(&(&self.s * x * &self.s))
+    }
+
+    /// The expression of `X^` from the SDP variable's expression `v`.
+    fn hat_expr(&self, v: &MatExpr) -> MatExpr {
+        match self.scalar {
+            Some(c) if c == 1.0 => v.clone(),
+            Some(c) => v * (1.0 / (c * c)),
+            None => v.clone(),
+        }
+    }
+
+    /// `X` from the SDP variable's value.
+    fn value(&self, v: &Mat) -> Mat {
+        match self.scalar {
+            Some(_) => linalg::symmetrize(v),
+            None => self.from_hat(v),
         }
     }
 }
 
-/// Build the subproblem (17) at `lin` with split constants `a` (LMI1) and `b` (LMI2).
+/// The variables of one subproblem (`P` and `Y` themselves for scalar whitenings, else `P^`,
+/// `Y^`).
+struct Handles {
+    k: crate::sdp::MatVar,
+    p_hat: crate::sdp::SymVar,
+    y_hat: crate::sdp::SymVar,
+}
+
+/// Build the subproblem (17) at `lin`, with `P = Sp P^ Sp` and `Y = Sy Y^ Sy`.
+///
+/// By congruence with `Sp^-1` (LMI1) and `Sy^-1` (LMI2) the constraints become
+/// `M_p'P^ + P^M_p + Q^ + K^'RK^ ⪯ 0` and `Y^M_y' + M_yY^ + Y^G^Y^ ⪯ 0` with
+/// `M_p = Sp M Sp^-1`, `Q^ = Sp^-1 Q Sp^-1`, `K^ = K Sp^-1`, `M_y = Sy^-1 M Sy`,
+/// `G^ = Sy G Sy`, split as in the paper in the hatted variables. `Sp = Sy = I` is the paper's
+/// (17) literally; `S = sqrt(a) I` is the scaled split with constant `a`.
 fn build(
     ctx: &Context<'_>,
     lin: &LinPoint,
-    a: f64,
-    b: f64,
+    wp: &Whitening,
+    wy: &Whitening,
     margin: f64,
-) -> Result<
-    (
-        Model,
-        crate::sdp::MatVar,
-        crate::sdp::SymVar,
-        crate::sdp::SymVar,
-    ),
-    DesignError,
-> {
+) -> Result<(Model, Handles), DesignError> {
     let pr = ctx.problem;
     let (n, m) = (pr.n(), pr.m());
     let sdp = |e: crate::sdp::SdpError| DesignError::Failed(format!("building (17): {e}"));
+    let r2 = std::f64::consts::FRAC_1_SQRT_2;
     let mut model = Model::new();
     let kv = model.mat_var(m, n);
     let pv = model.sym_var(n);
     let yv = model.sym_var(n);
     let ke = kv.expr();
-    let pe = pv.expr();
-    let ye = yv.expr();
-    let me = (&pr.b * &ke) + &pr.a; // M = A + BK
-    let mj = &pr.a + &pr.b * &lin.k;
-    let dk = &pr.b * &(&ke - &lin.k); // B (K - K_j)
+    let pe = wp.hat_expr(&pv.expr());
+    let ye = wy.hat_expr(&yv.expr());
+    let dkk = &ke - &lin.k; // K - K_j
+    let mj = &pr.a + &pr.b * &lin.k; // M_j = A + B K_j
 
-    // LMI1: Q - L_j + K'RK + (aM+P)'(aM+P)/(2a) ⪯ 0 (Schur form).
-    let gj = &mj * a - &lin.p;
-    let d = &dk * a - (&pe - &lin.p);
+    // LMI1 in P^: [[Q^ - L_j, K^', F'], [K^, -R^-1, 0], [F, 0, -I]] ⪯ 0, F = (M_p + P^)/sqrt 2,
+    // L_j = (G_j'G_j + G_j'D + D'G_j)/2, G_j = M_p,j - P^_j, D = Sp B (K - K_j) Sp^-1 - (P^ - P^_j).
+    let (sp, spi) = (&wp.s, &wp.s_inv);
+    let spb = sp * &pr.b;
+    let mp = (&spb * &ke).right_mul(spi) + &(sp * &pr.a * spi);
+    let mpj = sp * &mj * spi;
+    let pj = wp.to_hat(&lin.p);
+    let gj = &mpj - &pj;
+    let d = (&spb * &dkk).right_mul(spi) - (&pe - &pj);
     let gtd = d.left_mul(&gj.transpose());
-    let lj = (&gtd + gtd.transpose()) * (0.5 / a);
+    let lj = (&gtd + gtd.transpose()) * 0.5;
+    let q_hat = wp.to_hat(&ctx.q);
     let top = (-&lj).add_const(
-        &linalg::symmetrize(&(&ctx.q - gj.transpose() * &gj * (0.5 / a))),
+        &linalg::symmetrize(&(&q_hat - gj.transpose() * &gj * 0.5)),
         1.0,
     );
-    let f1 = (&me * a + &pe) * (1.0 / (2.0 * a).sqrt());
-    let kt = ke.transpose();
+    // For S = c I, undo the congruence (first block row and column times c) so that the LMI
+    // is the scaled split in P itself.
+    let cp = wp.scalar.unwrap_or(1.0);
+    let top = top * (cp * cp);
+    let khat = ke.right_mul(spi) * cp;
+    let kt = khat.transpose();
+    let f1 = (&mp + &pe) * (r2 * cp);
     let f1t = f1.transpose();
     let neg_rinv = linalg::symmetrize(&(-&ctx.r_inv));
     let lmi1 = MatExpr::block(&[
         &[Block::Expr(&top), Block::Expr(&kt), Block::Expr(&f1t)],
-        &[Block::Expr(&ke), Block::Const(&neg_rinv), Block::Zero],
+        &[Block::Expr(&khat), Block::Const(&neg_rinv), Block::Zero],
         &[Block::Expr(&f1), Block::Zero, Block::Identity(-1.0)],
     ]);
     model.nsd(&lmi1).map_err(sdp)?;
 
-    // LMI2: -L'_j + Y G Y + (bM+Y)(bM+Y)'/(2b) ⪯ 0 (Schur form).
-    let hj = &mj * b - &lin.y;
-    let e = &dk * b - (&ye - &lin.y);
+    // LMI2 in Y^: [[-L'_j, Y^ G^{1/2}, F2], [G^{1/2} Y^, -I, 0], [F2', 0, -I]] ⪯ 0,
+    // F2 = (M_y + Y^)/sqrt 2, L'_j = (H_j H_j' + H_j E' + E H_j')/2, H_j = M_y,j - Y^_j,
+    // E = Sy^-1 B (K - K_j) Sy - (Y^ - Y^_j).
+    let (sy, syi) = (&wy.s, &wy.s_inv);
+    let syib = syi * &pr.b;
+    let my = (&syib * &ke).right_mul(sy) + &(syi * &pr.a * sy);
+    let myj = syi * &mj * sy;
+    let yj = wy.to_hat(&lin.y);
+    let hj = &myj - &yj;
+    let e = (&syib * &dkk).right_mul(sy) - (&ye - &yj);
     let he = e.transpose().left_mul(&hj);
-    let lpj = (&he + he.transpose()) * (0.5 / b);
-    let top2 = (-&lpj).add_const(
-        &linalg::symmetrize(&(&hj * hj.transpose() * (-0.5 / b))),
-        1.0,
-    );
-    let yg = ye.right_mul(&ctx.g_sqrt);
+    let lpj = (&he + he.transpose()) * 0.5;
+    let top2 = (-&lpj).add_const(&linalg::symmetrize(&(&hj * hj.transpose() * -0.5)), 1.0);
+    let g_sqrt = if wy.s == Mat::identity(n, n) {
+        ctx.g_sqrt.clone()
+    } else {
+        linalg::sym_sqrt(&wy.from_hat(&ctx.g_eps))
+    };
+    let cy = wy.scalar.unwrap_or(1.0);
+    let top2 = top2 * (cy * cy);
+    let yg = ye.right_mul(&g_sqrt) * cy;
     let gy = yg.transpose();
-    let f2 = (&me * b + &ye) * (1.0 / (2.0 * b).sqrt());
+    let f2 = (&my + &ye) * (r2 * cy);
     let f2t = f2.transpose();
     let lmi2 = MatExpr::block(&[
         &[Block::Expr(&top2), Block::Expr(&yg), Block::Expr(&f2)],
@@ -333,15 +452,24 @@ fn build(
     ]);
     model.nsd(&lmi2).map_err(sdp)?;
 
-    // tr((P - P*) V) <= lambda (1 - margin), P ⪰ 0, Y ⪰ 0.
-    let excess = (&pe - &ctx.nominal.p).dot(&pr.v);
+    // tr((P - P*) V) <= lambda (1 - margin), P ⪰ 0, Y ⪰ 0; maximise tr(Y V^-1).
+    let excess = pe.dot(&wp.from_hat(&pr.v)) - (&ctx.nominal.p * &pr.v).trace();
     model
         .less_eq(excess, ctx.lambda * (1.0 - margin))
         .map_err(sdp)?;
     model.psd(&pe).map_err(sdp)?;
     model.psd(&ye).map_err(sdp)?;
-    model.maximise(ye.dot(&ctx.v_inv)).map_err(sdp)?;
-    Ok((model, kv, pv, yv))
+    model
+        .maximise(ye.dot(&wy.from_hat(&ctx.v_inv)))
+        .map_err(sdp)?;
+    Ok((
+        model,
+        Handles {
+            k: kv,
+            p_hat: pv,
+            y_hat: yv,
+        },
+    ))
 }
 
 /// One attempt of the retry ladder: solver settings and the splits to use.
@@ -368,12 +496,17 @@ fn attempts(settings: &CcpSettings) -> Vec<(SdpSettings, Split, Split, &'static 
                     "100x static regularisation, 100x tolerances",
                 ));
             }
-            _ if (sp, sy) != (Split::Scaled, Split::Scaled) => {
-                // A rescaled subproblem: the scaled split is another convex majorant that is
-                // tight at the same point, with blocks of the size of Y instead of ||Y||^2.
+            _ if (sp, sy) != (Split::Whitened, Split::Whitened) => {
+                // A rescaled subproblem: the whitened split is another convex majorant that is
+                // tight at the same point, with every direction of P and Y balanced.
                 let mut r = base.clone();
                 r.max_iter = r.max_iter.max(400);
-                out.push((r, Split::Scaled, Split::Scaled, "rescaled (scaled split)"));
+                out.push((
+                    r,
+                    Split::Whitened,
+                    Split::Whitened,
+                    "rescaled (whitened split)",
+                ));
                 break;
             }
             _ => break,
@@ -398,9 +531,8 @@ fn solve_subproblem(
     let mut last = String::new();
     let tol = settings.acceptance_tolerance;
     for (attempt, (s, sp, sy, what)) in attempts(settings).into_iter().enumerate() {
-        let a = split_scale(sp, &lin.p);
-        let b = split_scale(sy, &lin.y);
-        let (model, kv, pv, yv) = match build(ctx, lin, a, b, settings.constraint_margin) {
+        let (wp, wy) = (Whitening::of(sp, &lin.p), Whitening::of(sy, &lin.y));
+        let (model, hv) = match build(ctx, lin, &wp, &wy, settings.constraint_margin) {
             Ok(x) => x,
             Err(e) => {
                 last = e.to_string();
@@ -415,7 +547,9 @@ fn solve_subproblem(
             }
         };
         ip += sol.iterations as usize;
-        let (k, p, y) = (sol.matrix(&kv), sol.matrix(&pv), sol.matrix(&yv));
+        let k = sol.matrix(&hv.k);
+        let p = wp.value(&sol.matrix(&hv.p_hat));
+        let y = wy.value(&sol.matrix(&hv.y_hat));
         let finite = linalg::dense::is_finite(&k)
             && linalg::dense::is_finite(&p)
             && linalg::dense::is_finite(&y);
@@ -582,40 +716,35 @@ pub fn solve_with_progress(
         }
 
         // Best feasible iterate (repairing a hair-over-budget one).
+        let repaired = if ev.feasible || ev.p.is_none() {
+            None
+        } else {
+            ctx.pull_inside(&sub.k)
+        };
         let candidate = if ev.feasible {
             Some(ev.clone())
-        } else if ev.p.is_some() {
-            match ctx.pull_inside(&sub.k) {
-                Some((s, e)) => {
-                    if e.t > best.t {
-                        best_note = Some(format!(
-                            "the returned gain is iterate {j} pulled toward K* by s = {s} \
-                             (excess {:.6e} > lambda before)",
-                            ev.excess
-                        ));
-                    }
-                    Some(e)
-                }
-                None => None,
-            }
         } else {
-            None
+            repaired.as_ref().map(|(_, e)| e.clone())
         };
         if let Some(c) = candidate
             && c.t > best.t
         {
-            if c.k == sub.k {
-                best_note = None;
-            }
+            best_note = repaired.as_ref().map(|(s, _)| {
+                format!(
+                    "the returned gain is iterate {j} pulled toward K* by s = {s} (excess \
+                     {:.6e} > lambda before)",
+                    ev.excess
+                )
+            });
             best = c;
         }
 
         // Next linearisation point.
         lin = if settings.relinearize_at_exact {
             let exact = if ev.feasible {
-                Some(ev.clone())
+                Some(ev)
             } else {
-                ctx.pull_inside(&sub.k).map(|(_, e)| e)
+                repaired.map(|(_, e)| e)
             };
             match exact {
                 Some(Evaluated {
