@@ -90,3 +90,163 @@ fn decoder_is_total() {
     let x = harness::decode(&[]);
     assert_eq!(x.a.shape(), (1, 1));
 }
+
+// ---------------------------------------------------------------------------------------------
+// The bugs the fuzzer found, on the decoded inputs.
+
+use advobs::Mat;
+use advobs::design::DesignError;
+use advobs::design::trace_dual::{self, DualSettings};
+use advobs::linalg::{self, LinalgError};
+use advobs::model::Problem;
+
+fn mat(rows: &[&[f64]]) -> Mat {
+    let v: Vec<Vec<f64>> = rows.iter().map(|r| r.to_vec()).collect();
+    linalg::dense::from_rows(&v).expect("rectangular")
+}
+
+/// `care` symmetrised a non-symmetric `Q` silently and claimed a residual of 4e-16 for an
+/// equation that has no symmetric solution (found as `care_nonsymmetric_q`). Now a typed error.
+#[test]
+fn care_rejects_non_symmetric_q() {
+    let a = mat(&[&[-8.0, 0.0], &[1.0, -0.125]]);
+    let b = mat(&[&[-8.0], &[-8.0]]);
+    let r = mat(&[&[0.5]]);
+    let q = mat(&[&[0.5, -0.125], &[0.5, 0.5]]);
+    match linalg::care(&a, &b, &q, &r) {
+        Err(LinalgError::NotSymmetric { what, asymmetry }) => {
+            assert_eq!(what, "Q");
+            assert!(asymmetry > 0.1, "{asymmetry}");
+        }
+        other => panic!("expected NotSymmetric, got {other:?}"),
+    }
+    // Its symmetric part is solved, with a residual recomputed here.
+    let qs = linalg::symmetrize(&q);
+    let s = linalg::care(&a, &b, &qs, &r).expect("symmetric Q");
+    let xa = &s.x * &a;
+    let res = &xa + xa.transpose() - &s.x * &b * b.transpose() * &s.x / 0.5 + &qs;
+    assert!(
+        res.norm() < 1e-12 * (xa.norm() + qs.norm()),
+        "{}",
+        res.norm()
+    );
+}
+
+/// A singular `R` (rank-deficient PSD) passed Cholesky on a rounding-level pivot, and the CARE
+/// for a different `R` came back with a perfect-looking residual (`care_singular_r`). Now a typed
+/// error naming `R`.
+#[test]
+fn care_rejects_singular_r() {
+    let a = mat(&[&[1e-304, -5.25], &[-8.0, 3.9e-304]]);
+    let b = mat(&[&[-8.0, 0.0], &[6.3e-226, -0.25]]);
+    let q = Mat::from_element(2, 2, 0.5);
+    for r in [Mat::from_element(2, 2, 0.5), Mat::from_element(2, 2, 2.0)] {
+        match linalg::care(&a, &b, &q, &r) {
+            Err(LinalgError::NotPositive { what, .. }) => assert_eq!(what, "R"),
+            other => panic!("expected NotPositive for R, got {other:?}"),
+        }
+    }
+    // The validation of problem files refuses it too.
+    let e = Problem::new(
+        None,
+        a,
+        b,
+        mat(&[&[1.0, 0.0]]),
+        q,
+        Mat::from_element(2, 2, 0.5),
+        Mat::identity(2, 2),
+        Default::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("weights.R"), "{e}");
+}
+
+/// `spectral_norm` called nalgebra's SVD on `C'C = inf` (C = [4.2e298, 0]): "Singular value was
+/// NaN" panic inside the dual search (`dual_ctc_overflow_svd`). Non-finite matrices now have
+/// norm NaN / inf, and the search reports that it cannot run.
+#[test]
+fn dual_search_with_overflowing_c_is_an_error() {
+    let nan = Mat::from_row_slice(2, 2, &[1.0, f64::NAN, 0.0, 1.0]);
+    assert!(linalg::spectral_norm(&nan).is_nan());
+    let inf = Mat::from_row_slice(2, 2, &[1.0, f64::INFINITY, 0.0, 1.0]);
+    assert_eq!(linalg::spectral_norm(&inf), f64::INFINITY);
+    let p = Problem::new(
+        None,
+        mat(&[&[1.9e-319, 1.0], &[-1.0, 0.0]]),
+        mat(&[&[1.046630859375, 0.0], &[0.0, 1.0]]),
+        mat(&[&[4.185580496821357e298, 0.0]]),
+        Mat::identity(2, 2) * 1e-16,
+        Mat::identity(2, 2),
+        Mat::identity(2, 2),
+        Default::default(),
+    )
+    .expect("finite entries: accepted");
+    let nominal = advobs::lqr::lqr_for(&p).expect("LQR does not involve C");
+    within("dual search", 60, move || {
+        let r = trace_dual::solve(&p, &nominal, 1e-3, &DualSettings::default());
+        assert!(matches!(r, Err(DesignError::Failed(_))), "{r:?}");
+    });
+}
+
+/// `Q` subnormal (1.1e-321): the multiplier scale `||C'C|| / ||Q||` overflowed to inf and the
+/// bracketing loop `s += 2` never passed `s_hi = inf` (`dual_bracket_hang`, a timeout). Now the
+/// range is checked first.
+#[test]
+fn dual_search_with_subnormal_q_terminates() {
+    let p = Problem::new(
+        None,
+        mat(&[&[-0.125]]),
+        mat(&[&[-8.0]]),
+        mat(&[&[-8.0], &[-0.125], &[-6.875]]),
+        mat(&[&[1.117e-321]]),
+        mat(&[&[56.0]]),
+        mat(&[&[56.0]]),
+        Default::default(),
+    )
+    .expect("valid");
+    let nominal = advobs::lqr::lqr_for(&p).expect("LQR");
+    within("dual search", 60, move || {
+        let r = trace_dual::solve(&p, &nominal, 1.125, &DualSettings::default());
+        match r {
+            Err(DesignError::Failed(msg)) => assert!(msg.contains("not finite"), "{msg}"),
+            other => panic!("expected a typed failure, got {other:?}"),
+        }
+    });
+}
+
+/// `lqr::lqr` returned `J* = -inf` for `V = -f64::MAX I` (`lqr_cost_overflow`): an `Ok` whose
+/// cost is not a number. `V` is now checked and a non-finite cost is an error.
+#[test]
+fn lqr_rejects_a_non_finite_cost() {
+    // P* = -a + sqrt(a^2 + q) = 2 for a = -1, q = 8, so J* = 2 V overflows for V = f64::MIN.
+    let a = mat(&[&[-1.0]]);
+    let b = mat(&[&[1.0]]);
+    let q = mat(&[&[8.0]]);
+    let r = mat(&[&[1.0]]);
+    for v in [f64::MIN, f64::NAN, f64::INFINITY] {
+        let e = advobs::lqr::lqr(&a, &b, &q, &r, &mat(&[&[v]])).unwrap_err();
+        assert!(matches!(e, LinalgError::NonFinite { .. }), "{v}: {e}");
+    }
+}
+
+/// The PBH test built `[A - lI, B]` with entries near 1e307 and subnormals: nalgebra's complex
+/// SVD produced NaN and panicked (`pbh_huge_and_subnormal_entries`; also reachable from a
+/// problem file, whose validation runs the PBH test). The pencil is now scaled and flushed.
+#[test]
+fn pbh_test_with_extreme_magnitudes() {
+    use advobs::linalg::pbh;
+    // ([[1, 1], [-1, tiny]], e1) * 1e307 is controllable (the rank test is relative to
+    // ||[A, B]||, so B must be of the same size to count).
+    let a = mat(&[&[1e307, 1e307], &[-1e307, 1e-320]]);
+    let b = mat(&[&[1e307], &[0.0]]);
+    let modes = pbh::uncontrollable_modes(&a, &b, pbh::DEFAULT_PBH_TOL).expect("no panic");
+    assert!(modes.is_empty(), "{modes:?}");
+    // diag(2e307, -1e-300) with B = 1e307 e1: the tiny stable mode is uncontrollable.
+    let a = mat(&[&[2e307, 0.0], &[0.0, -1e-300]]);
+    let modes = pbh::uncontrollable_modes(&a, &b, pbh::DEFAULT_PBH_TOL).expect("no panic");
+    assert_eq!(modes.len(), 1, "{modes:?}");
+    // Through a problem file: a typed answer, never a panic.
+    let text = "[plant]\nA = [[1e307, 1e307], [-1e307, 1e-320]]\nB = [[1e307], [0.0]]\n\
+                [adversary]\nC = [[1.0, 0.0]]\n[weights]\nQ = 1.0\nR = 1.0\nV = 1.0\n";
+    let _ = Problem::from_toml_str(text, "huge.toml");
+}

@@ -130,6 +130,15 @@ pub fn solve(
     let qnorm = linalg::spectral_norm(&problem.q);
     let scale = if qnorm > 0.0 { cnorm / qnorm } else { cnorm };
     let (s_lo, s_hi) = ((scale / settings.range).ln(), (scale * settings.range).ln());
+    if !(s_lo.is_finite() && s_hi.is_finite() && s_lo < s_hi) {
+        // Also guards the bracketing loops below, which step s by 2 until they pass s_hi.
+        return Err(DesignError::Failed(format!(
+            "dual search: the multiplier range [{:e}, {:e}] (scale ||C'C|| / ||Q|| = {scale:e},              range {:e}) is not finite",
+            scale / settings.range,
+            scale * settings.range,
+            settings.range
+        )));
+    }
     let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
     // Warm starts: the CARE solution at the nearest multiplier evaluated so far.

@@ -35,6 +35,21 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     if !super::is_finite(m) {
         return None;
     }
+    // Entries far from 1 in magnitude overflow (or underflow) inside the QR iteration: solve for
+    // m / s, whose eigenvalues are those of m divided by s.
+    let amax = m.amax();
+    let s = if amax > 1e150 || (amax > 0.0 && amax < 1e-150) {
+        amax
+    } else {
+        1.0
+    };
+    let scaled;
+    let m = if s == 1.0 {
+        m
+    } else {
+        scaled = m / s;
+        &scaled
+    };
     let mut out: Vec<(f64, f64)> = if m.nrows() >= FAER_EIG_MIN_N {
         faer_eigenvalues(m)?
     } else {
@@ -43,6 +58,11 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
         let ev = schur.complex_eigenvalues();
         ev.iter().map(|c: &Complex<f64>| (c.re, c.im)).collect()
     };
+    if s != 1.0 {
+        for e in &mut out {
+            *e = (e.0 * s, e.1 * s);
+        }
+    }
     if out.iter().any(|e| !(e.0.is_finite() && e.1.is_finite())) {
         return None;
     }
