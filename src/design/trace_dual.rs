@@ -133,7 +133,8 @@ pub fn solve(
     if !(s_lo.is_finite() && s_hi.is_finite() && s_lo < s_hi) {
         // Also guards the bracketing loops below, which step s by 2 until they pass s_hi.
         return Err(DesignError::Failed(format!(
-            "dual search: the multiplier range [{:e}, {:e}] (scale ||C'C|| / ||Q|| = {scale:e},              range {:e}) is not finite",
+            "dual search: the multiplier range [{:e}, {:e}] (scale ||C'C|| / ||Q|| = {scale:e}, \
+             range {:e}) is not finite",
             scale / settings.range,
             scale * settings.range,
             settings.range
