@@ -697,7 +697,9 @@ impl Parser<'_> {
             if !allowed.contains(&k.as_str()) {
                 return Err(ModelError::UnknownKey {
                     file: self.file.to_string(),
-                    key: join(prefix, k),
+                    // Quoted TOML keys may hold newlines or control characters: escape them,
+                    // so that the message stays one line.
+                    key: join(prefix, &k.escape_debug().to_string()),
                     allowed: allowed.join(", "),
                     hint: unknown_key_hint(prefix, k, allowed),
                 });

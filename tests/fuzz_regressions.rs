@@ -250,3 +250,20 @@ fn pbh_test_with_extreme_magnitudes() {
                 [adversary]\nC = [[1.0, 0.0]]\n[weights]\nQ = 1.0\nR = 1.0\nV = 1.0\n";
     let _ = Problem::from_toml_str(text, "huge.toml");
 }
+
+/// A quoted key holding a newline (`"\n" = ''`) made the unknown-key message two lines
+/// (`unknown_key_with_newline`); messages are documented to be one line. The key is escaped.
+#[test]
+fn unknown_key_message_stays_one_line() {
+    for text in [
+        "\"\\n\" = ''",
+        "[plant]\n\"A\\r\\nB\" = 1",
+        "[\"we\\tights\"]\nQ = 1",
+    ] {
+        let e = Problem::from_toml_str(text, "keys.toml").unwrap_err();
+        let msg = e.to_string();
+        assert!(!msg.contains('\n') && !msg.contains('\r'), "{msg:?}");
+        assert!(msg.contains("unknown key"), "{msg}");
+        assert!(msg.contains("\\n") || msg.contains("\\t"), "{msg}");
+    }
+}
