@@ -2351,6 +2351,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         seconds: t_fig.elapsed().as_secs_f64(),
         notes: fig_notes,
     });
+    // expect: a stage was pushed just above, so `stages` is not empty.
     progress.stage(stages.last().expect("just pushed"));
     let all_ok = stages.iter().all(|s| s.status == "certified");
     files.extend([

@@ -632,6 +632,7 @@ impl Run<'_> {
                     alpha = lo + 0.25 * (hi - lo);
                 }
             } else {
+                // unreachable: f is finite (this branch) only when trial is Some (None gives inf).
                 let Some(p) = trial else { unreachable!() };
                 let it = self.ctx.iterate(p)?;
                 let dslope = it.grad_phi(mu, lambda).dot(d);

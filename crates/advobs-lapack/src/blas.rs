@@ -162,6 +162,7 @@ unsafe fn gemm<T: Real>(
     if bad {
         return;
     }
+    // unwrap: `bad` above returned early when alpha or beta is None (a null pointer).
     let (alpha, beta) = (alpha.unwrap(), beta.unwrap());
     let (m, n, k) = (m as usize, n as usize, k as usize);
     let (lda, ldb, ldc) = (lda as usize, ldb as usize, ldc as usize);
@@ -291,6 +292,7 @@ unsafe fn gemv<T: Real>(
     if bad {
         return;
     }
+    // unwrap: `bad` above returned early when alpha or beta is None (a null pointer).
     let (alpha, beta) = (alpha.unwrap(), beta.unwrap());
     let (m, n, lda) = (m as usize, n as usize, lda as usize);
     let (incx, incy) = (incx as isize, incy as isize);
@@ -430,6 +432,7 @@ unsafe fn symv<T: Real>(
     if bad {
         return;
     }
+    // unwrap: `bad` above returned early when alpha or beta is None (a null pointer).
     let (alpha, beta) = (alpha.unwrap(), beta.unwrap());
     let (n, lda) = (n as usize, lda as usize);
     let (incx, incy) = (incx as isize, incy as isize);
@@ -616,6 +619,7 @@ unsafe fn syrk<T: Real>(
     if bad {
         return;
     }
+    // unwrap: `bad` above returned early when alpha or beta is None (a null pointer).
     let (alpha, beta) = (alpha.unwrap(), beta.unwrap());
     let (n, k, lda, ldc) = (n as usize, k as usize, lda as usize, ldc as usize);
     if n == 0 || ((alpha == T::ZERO || k == 0) && beta == T::ONE) {
@@ -733,6 +737,7 @@ unsafe fn syr2k<T: Real>(
     if bad {
         return;
     }
+    // unwrap: `bad` above returned early when alpha or beta is None (a null pointer).
     let (alpha, beta) = (alpha.unwrap(), beta.unwrap());
     let (n, k) = (n as usize, k as usize);
     let (lda, ldb, ldc) = (lda as usize, ldb as usize, ldc as usize);

@@ -1205,6 +1205,7 @@ unsafe fn gesvd<T: Real>(
     if lquery || mn == 0 {
         return;
     }
+    // unwrap: a None job is INFO = -1 / -2 above, which returned early (e != 0).
     let (ju, jv) = (ju.unwrap(), jv.unwrap());
     let (lda, ldu, ldvt) = (lda as usize, ldu as usize, ldvt as usize);
     // SAFETY: the arrays span these sizes (contract) and do not alias.
