@@ -326,19 +326,19 @@ impl Whitening {
     }
 
     /// `S^-1 X S^-1` (symmetric).
-    fn to_hat(&self, x: &Mat) -> Mat {
+    fn whiten(&self, x: &Mat) -> Mat {
         linalg::symmetrize(&(&self.s_inv * x * &self.s_inv))
     }
 
     /// `S X^ S` (symmetric).
-    fn from_hat(&self, x: &Mat) -> Mat {
+    fn unwhiten(&self, x: &Mat) -> Mat {
         linalg::symmetrize(&(&self.s * x * &self.s))
     }
 
     /// The expression of `X^` from the SDP variable's expression `v`.
     fn hat_expr(&self, v: &MatExpr) -> MatExpr {
         match self.scalar {
-            Some(c) if c == 1.0 => v.clone(),
+            Some(1.0) => v.clone(),
             Some(c) => v * (1.0 / (c * c)),
             None => v.clone(),
         }
@@ -348,7 +348,7 @@ impl Whitening {
     fn value(&self, v: &Mat) -> Mat {
         match self.scalar {
             Some(_) => linalg::symmetrize(v),
-            None => self.from_hat(v),
+            None => self.unwhiten(v),
         }
     }
 }
@@ -395,12 +395,12 @@ fn build(
     let spb = sp * &pr.b;
     let mp = (&spb * &ke).right_mul(spi) + &(sp * &pr.a * spi);
     let mpj = sp * &mj * spi;
-    let pj = wp.to_hat(&lin.p);
+    let pj = wp.whiten(&lin.p);
     let gj = &mpj - &pj;
     let d = (&spb * &dkk).right_mul(spi) - (&pe - &pj);
     let gtd = d.left_mul(&gj.transpose());
     let lj = (&gtd + gtd.transpose()) * 0.5;
-    let q_hat = wp.to_hat(&ctx.q);
+    let q_hat = wp.whiten(&ctx.q);
     let top = (-&lj).add_const(
         &linalg::symmetrize(&(&q_hat - gj.transpose() * &gj * 0.5)),
         1.0,
@@ -428,7 +428,7 @@ fn build(
     let syib = syi * &pr.b;
     let my = (&syib * &ke).right_mul(sy) + &(syi * &pr.a * sy);
     let myj = syi * &mj * sy;
-    let yj = wy.to_hat(&lin.y);
+    let yj = wy.whiten(&lin.y);
     let hj = &myj - &yj;
     let e = (&syib * &dkk).right_mul(sy) - (&ye - &yj);
     let he = e.transpose().left_mul(&hj);
@@ -437,7 +437,7 @@ fn build(
     let g_sqrt = if wy.s == Mat::identity(n, n) {
         ctx.g_sqrt.clone()
     } else {
-        linalg::sym_sqrt(&wy.from_hat(&ctx.g_eps))
+        linalg::sym_sqrt(&wy.unwhiten(&ctx.g_eps))
     };
     let cy = wy.scalar.unwrap_or(1.0);
     let top2 = top2 * (cy * cy);
@@ -453,14 +453,14 @@ fn build(
     model.nsd(&lmi2).map_err(sdp)?;
 
     // tr((P - P*) V) <= lambda (1 - margin), P ⪰ 0, Y ⪰ 0; maximise tr(Y V^-1).
-    let excess = pe.dot(&wp.from_hat(&pr.v)) - (&ctx.nominal.p * &pr.v).trace();
+    let excess = pe.dot(&wp.unwhiten(&pr.v)) - (&ctx.nominal.p * &pr.v).trace();
     model
         .less_eq(excess, ctx.lambda * (1.0 - margin))
         .map_err(sdp)?;
     model.psd(&pe).map_err(sdp)?;
     model.psd(&ye).map_err(sdp)?;
     model
-        .maximise(ye.dot(&wy.from_hat(&ctx.v_inv)))
+        .maximise(ye.dot(&wy.unwhiten(&ctx.v_inv)))
         .map_err(sdp)?;
     Ok((
         model,
