@@ -766,3 +766,43 @@ mod cli {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Simulation with extreme dynamics.
+
+/// `A = -1e40 I` (stable, with a valid LQR design): one step's matrix exponential is beyond what
+/// nalgebra's `exp` can scale, which used to loop forever. Now a typed error naming `dt`, within
+/// a deadline.
+#[test]
+fn simulation_with_huge_dynamics_is_refused_not_hung() {
+    use advobs::adversary::simulate::{Scenario, SimulationError, SimulationSettings, simulate};
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let a = Mat::identity(2, 2) * -1e40;
+        let b = Mat::identity(2, 2);
+        let k = Mat::zeros(2, 2);
+        let c = mat(&[&[1.0, 0.0]]);
+        let q = Mat::identity(2, 2);
+        let r = Mat::identity(2, 2);
+        let l = mat(&[&[1.0], &[0.0]]);
+        let s = Scenario {
+            a: &a,
+            b: &b,
+            k: &k,
+            c: &c,
+            q: &q,
+            r: &r,
+        };
+        let x0 = advobs::Vector::from_row_slice(&[1.0, -1.0]);
+        let settings = SimulationSettings {
+            t_end: 0.1,
+            ..SimulationSettings::default()
+        };
+        let _ = tx.send(simulate(&s, &l, &x0, &settings).map(|_| ()));
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(60)) {
+        Ok(Err(SimulationError::InvalidSetting { what, .. })) => assert!(what.starts_with("dt")),
+        Ok(other) => panic!("expected InvalidSetting for dt, got {other:?}"),
+        Err(_) => panic!("simulate did not return within 60 s"),
+    }
+}

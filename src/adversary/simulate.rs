@@ -41,6 +41,9 @@ use rand_distr::{Distribution, StandardNormal};
 /// Largest number of time steps a simulation may take.
 pub const MAX_STEPS: usize = 10_000_000;
 
+/// Largest `||M|| dt` of a one-step matrix exponential (nalgebra's `exp` hangs from ~1e37).
+const MAX_STEP_NORM: f64 = 1e30;
+
 /// Errors of the simulation layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimulationError {
@@ -297,6 +300,15 @@ pub fn simulate_with_noise(
         }
     }
 
+    // nalgebra's matrix exponential never returns (or panics) once ||M|| exceeds ~1e37 (its
+    // scaling-and-squaring count overflows); steps that large are meaningless anyway.
+    let too_large = |m: &Mat| !(m.norm() * h <= MAX_STEP_NORM);
+    if too_large(&m_cl) || too_large(&m_obs) || too_large(&lc) || too_large(l) {
+        return Err(SimulationError::InvalidSetting {
+            what: "dt (||(A + BK) dt|| or the observer's is beyond the matrix exponential's range)",
+            value: h,
+        });
+    }
     // Van Loan: exp([[F h, G h, 0], [0, 0, I], [0, 0, 0]]).
     let nz = 2 * n;
     let dim = nz + 2 * p;
@@ -316,6 +328,12 @@ pub fn simulate_with_noise(
     // Van Loan for the cost: exp([[-M' h, Qbar h], [0, M h]]), W_h = E22' E12.
     let qbar =
         crate::linalg::symmetrize(&(scenario.q + scenario.k.transpose() * scenario.r * scenario.k));
+    if too_large(&qbar) {
+        return Err(SimulationError::InvalidSetting {
+            what: "dt (||(Q + K'RK) dt|| is beyond the matrix exponential's range)",
+            value: h,
+        });
+    }
     let mut caug = Mat::zeros(nz, nz);
     caug.view_mut((0, 0), (n, n))
         .copy_from(&(-m_cl.transpose() * h));
