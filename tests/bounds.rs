@@ -127,6 +127,7 @@ fn problem2_with(
             epsilon: eps,
             delta: 1e-3,
             max_iterations: None,
+            split: None,
         };
         match solve(p, l, Objective::TraceInverse, Some(method), params) {
             Ok(r) => return Some((method, r.metrics.k)),
@@ -143,6 +144,7 @@ fn problem1(p: &Problem, l: &Lqr, lambda: f64, eps: f64) -> (Mat, f64) {
         epsilon: eps,
         delta: 1e-3,
         max_iterations: None,
+        split: None,
     };
     let r = solve(p, l, Objective::Trace, Some(Method::Dual), params).unwrap();
     (r.metrics.k, r.metrics.trace_wv)

@@ -532,6 +532,8 @@ fn cli_design_trace_inverse_json() {
                 "--delta",
                 "1e-3",
                 "--json",
+                "--split",
+                "paper",
             ])
             .args(extra)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
@@ -589,4 +591,36 @@ fn cli_design_trace_inverse_json() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "max_iterations");
     assert_eq!(v["history"].as_array().unwrap().len(), 4);
+}
+
+/// The CLI's default split (whitened) reaches the brute-force optimum T = 20003.9 at
+/// lambda = 0.1 and says so with exit code 0; `--split paper` is Lemma 4 as printed.
+#[test]
+fn cli_default_split_reaches_the_optimum_at_lambda_01() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_advobs"))
+        .args([
+            "design",
+            "examples/intuitive.toml",
+            "--objective",
+            "trace-inverse",
+            "--lambda",
+            "0.1",
+            "--json",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["status"], "converged");
+    let t = v["trace_Weps_inv_Vinv"].as_f64().unwrap();
+    assert!(t >= 0.99 * 20003.9, "T = {t}");
+    assert!(v["lq_excess"].as_f64().unwrap() <= 0.1 * (1.0 + 1e-9));
+    let notes = v["notes"].to_string();
+    assert!(notes.contains("Whitened"), "{notes}");
 }

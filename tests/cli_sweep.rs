@@ -321,6 +321,7 @@ fn a_failed_point_is_reported_and_does_not_stop_the_sweep() {
         epsilon: 1e-4,
         delta: 1e-3,
         max_iterations: None,
+        split: None,
     };
     let points = sweep::run_sweep(
         &p,

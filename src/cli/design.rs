@@ -3,6 +3,7 @@
 use super::common::{load_problem, positive_param, to_json};
 use super::lqr::{evidence_ok, metrics_text};
 use super::{CliError, Outcome};
+use crate::design::trace_inverse_ccp::Split;
 use crate::design::{self, DesignResult, Method, Objective};
 use crate::model::Problem;
 use crate::report::table;
@@ -35,6 +36,11 @@ pub struct Args {
     /// Iteration limit of the iterative methods.
     #[arg(long)]
     pub max_iterations: Option<usize>,
+    /// Convex-concave split of Algorithm 2 (`--method ccp`): `whitened` (default; the paper's
+    /// split written in Y_j^{-1/2} Y Y_j^{-1/2}, converges in tens of iterations), `scaled`, or
+    /// `paper` (Lemma 4 exactly as printed; can creep for hundreds of iterations).
+    #[arg(long, value_enum)]
+    pub split: Option<CcpSplit>,
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -54,6 +60,34 @@ pub struct Params {
     pub delta: f64,
     /// Iteration limit, if given.
     pub max_iterations: Option<usize>,
+    /// Algorithm 2's split (`None`: [`DEFAULT_CCP_SPLIT`]).
+    pub split: Option<Split>,
+}
+
+/// The split `advobs` uses for Algorithm 2 unless told otherwise: the whitened one, which reaches
+/// the brute-force optimum of the intuitive example at lambda = 0.1 where the paper's split stalls
+/// at the iteration cap (`tests/ccp.rs`).
+pub const DEFAULT_CCP_SPLIT: Split = Split::Whitened;
+
+/// `--split` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CcpSplit {
+    /// The paper's split (Lemma 4).
+    Paper,
+    /// Blocks rescaled by tr(Y_j)/n.
+    Scaled,
+    /// The paper's split in whitened variables (default).
+    Whitened,
+}
+
+impl From<CcpSplit> for Split {
+    fn from(s: CcpSplit) -> Split {
+        match s {
+            CcpSplit::Paper => Split::Paper,
+            CcpSplit::Scaled => Split::Scaled,
+            CcpSplit::Whitened => Split::Whitened,
+        }
+    }
 }
 
 /// Resolve flags against the file's `[design]` table and the defaults.
@@ -67,6 +101,7 @@ pub fn params(args: &Args, problem: &Problem, j_star: f64) -> Result<Params, Cli
         epsilon: positive_param("epsilon", args.epsilon, problem.design.epsilon, Some(1e-4))?,
         delta: positive_param("delta", args.delta, problem.design.delta, Some(1e-3))?,
         max_iterations: args.max_iterations,
+        split: args.split.map(Split::from),
     })
 }
 
@@ -114,9 +149,12 @@ pub fn solve(
         (Objective::Trace, m) => return Err(bad(m)),
         (Objective::TraceInverse, Method::Ccp) => {
             let d = design::trace_inverse_ccp::CcpSettings::default();
+            let split = p.split.unwrap_or(DEFAULT_CCP_SPLIT);
             let s = design::trace_inverse_ccp::CcpSettings {
                 epsilon: p.epsilon,
                 delta: p.delta,
+                split,
+                p_split: split,
                 max_iterations: p.max_iterations.unwrap_or(d.max_iterations),
                 ..d
             };

@@ -996,6 +996,7 @@ fn sweep_stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOu
         epsilon: eps,
         delta,
         max_iterations: None,
+        split: Some(Split::Scaled),
     };
     let hidden = indicatif::ProgressBar::hidden();
     let ccp_s = CcpSettings {

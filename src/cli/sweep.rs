@@ -847,6 +847,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         epsilon,
         delta,
         max_iterations: args.max_iterations,
+        split: None,
     };
     let objs = args.objective.objectives();
     let ntasks = (lambdas.len() * objs.len()) as u64;

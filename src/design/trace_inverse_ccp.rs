@@ -795,7 +795,9 @@ pub fn solve_with_progress(
         ));
     }
     notes.push(format!(
-        "{ccp_iterations} CCP iterations (solver.iterations counts interior-point iterations)"
+        "{ccp_iterations} CCP iterations (solver.iterations counts interior-point iterations); \
+         split {:?} (LMI1) / {:?} (LMI2)",
+        settings.p_split, settings.split
     ));
     if let Some(n) = best_note {
         notes.push(n);

@@ -59,7 +59,8 @@ pub struct Table {
     pub header: Vec<String>,
     /// Rows of cells (inline text).
     pub rows: Vec<Vec<String>>,
-    /// Rows to shade as reference values (e.g. the paper's printed numbers).
+    /// Rows to shade as reference values in HTML (e.g. the paper's printed numbers; label them
+    /// in their first cell, Markdown shows them as plain rows).
     pub reference_rows: Vec<usize>,
 }
 
@@ -197,17 +198,8 @@ pub fn to_markdown(doc: &Document) -> String {
                         .collect::<Vec<_>>()
                         .join("|")
                 );
-                for (i, r) in t.rows.iter().enumerate() {
-                    let cells: Vec<String> = r
-                        .iter()
-                        .map(|c| {
-                            if t.reference_rows.contains(&i) && !c.is_empty() {
-                                format!("*{}*", md_cell(c))
-                            } else {
-                                md_cell(c)
-                            }
-                        })
-                        .collect();
+                for r in &t.rows {
+                    let cells: Vec<String> = r.iter().map(|c| md_cell(c)).collect();
                     let _ = writeln!(out, "| {} |", cells.join(" | "));
                 }
                 out.push('\n');
