@@ -2,9 +2,11 @@
 //!
 //! `nalgebra` is the core matrix type ([`crate::Mat`]); it has a real Schur decomposition, the
 //! matrix exponential and symmetric eigendecomposition, which `faer` 0.24 keeps private or lacks.
-//! `faer` is used only as a kernel for large dense LU inverses (see [`dense::inverse`]).
-//! What no crate provides is written here: the Bartels–Stewart Lyapunov solver
-//! ([`lyapunov`]), the CARE solver ([`riccati`]) and PSD helpers ([`psd`]).
+//! `faer` (zero-copy views, [`dense::as_faer`]) is the kernel for the large dense work: blocked
+//! parallel products and LU/Bunch–Kaufman inverses ([`dense::inverse`], [`dense::matmul`]), singular
+//! values of large matrices, and the Newton iterations of the sign-function solvers.
+//! What no crate provides is written here: the Bartels–Stewart and sign-function Lyapunov solvers
+//! ([`lyapunov`]), the CARE solver ([`riccati`]), the PBH tests ([`pbh`]) and PSD helpers ([`psd`]).
 
 pub mod dense;
 pub mod eig;
