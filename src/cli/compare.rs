@@ -1,17 +1,455 @@
-//! `advobs compare` (being written).
+//! `advobs compare FILE [--lambda L] --out DIR [--p1-method dual|sdp] [--p2-method ccp|gradient]
+//! [observer/noise options]`: the paper's Figure 4 experiment (Section V-B). The nominal `K*`,
+//! Problem 1's gain and Problem 2's gain are simulated under the same sensor noise, the same
+//! initial state and the same observer poles.
+//!
+//! Writes `DIR/compare.svg` / `.png` (Figure 4: one row per gain with the estimation errors per
+//! state, the zoomed noise-driven part and the running cost), `DIR/compare.csv` (per gain the
+//! errors and the cost at each time sample), `DIR/compare.json` (every run's summary and
+//! evidence, the gains, the designs' status) and `DIR/compare.md` (RMS estimation error per state
+//! per gain and the ratio to `K*`). Exit 1 when a design did not converge or failed (what could
+//! be simulated is still written).
 
+use super::common::to_json;
+use super::design;
+use super::simulate::{
+    self, GainChoice, RunRecord, SettingsRecord, SimOptions, design_label, write_figure, write_out,
+};
 use super::{CliError, Outcome};
+use crate::adversary::Summary;
+use crate::design::{DesignResult, Method, Objective};
+use crate::report::paper::{Block, Document, FigureRef, Table};
+use crate::report::plot;
+use crate::report::trajectories::{self, Run, Window};
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// Problem 1's algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum P1Method {
+    /// Scalar dual search over LQR gains (exact; default).
+    Dual,
+    /// The paper's SDP (Algorithm 1).
+    Sdp,
+}
+
+/// Problem 2's algorithm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum P2Method {
+    /// The convex-concave procedure (Algorithm 2; default).
+    Ccp,
+    /// Barrier quasi-Newton on K.
+    Gradient,
+}
 
 /// Arguments of `advobs compare`.
-#[derive(Debug, clap::Args)]
+#[derive(Debug, Clone, clap::Args)]
+#[command(after_long_help = "\
+The three gains share the observer poles, the noise and x(0); defaults as in `advobs simulate \
+--help` (observer poles: the file's, else 3 x eig(A + BK*)).")]
 pub struct Args {
     /// Problem file (TOML).
-    pub file: Option<std::path::PathBuf>,
+    pub file: PathBuf,
+    /// Trade-off lambda of both designs (default: the file's [design] lambda).
+    #[arg(long)]
+    pub lambda: Option<f64>,
+    /// Interpret --lambda as a fraction of the optimal cost J*.
+    #[arg(long)]
+    pub relative: bool,
+    /// Problem 1's algorithm.
+    #[arg(long, value_enum, default_value = "dual")]
+    pub p1_method: P1Method,
+    /// Problem 2's algorithm.
+    #[arg(long, value_enum, default_value = "ccp")]
+    pub p2_method: P2Method,
+    /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// CCP stopping tolerance delta (default: the file's, else 1e-3).
+    #[arg(long)]
+    pub delta: Option<f64>,
+    /// Iteration limit of the iterative design methods.
+    #[arg(long)]
+    pub max_iterations: Option<usize>,
+    /// Observer, noise, horizon and output options.
+    #[command(flatten)]
+    pub sim: SimOptions,
+}
+
+/// One gain's run in `compare.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareRun {
+    /// Tag used in `compare.csv` (`nominal`, `p1`, `p2`).
+    pub tag: &'static str,
+    /// The run.
+    #[serde(flatten)]
+    pub run: RunRecord,
+    /// RMS error per state divided by `K*`'s.
+    pub rms_ratio_vs_nominal: Vec<f64>,
+    /// Second-half RMS error per state divided by `K*`'s.
+    pub rms_ratio_second_half_vs_nominal: Vec<f64>,
+}
+
+/// A gain that could not be simulated.
+#[derive(Debug, Clone, Serialize)]
+pub struct Failure {
+    /// Which gain.
+    pub label: String,
+    /// Why.
+    pub error: String,
+}
+
+/// `compare.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareReport {
+    /// The program and version.
+    pub program: String,
+    /// Problem name.
+    pub name: Option<String>,
+    /// Problem file.
+    pub file: String,
+    /// `certified` when both designs converged and every run is certified.
+    pub status: &'static str,
+    /// Trade-off lambda (absolute) of both designs.
+    pub lambda: f64,
+    /// Optimal cost `J* = tr(P* V)`.
+    pub optimal_cost: f64,
+    /// Settings shared by the runs.
+    pub settings: SettingsRecord,
+    /// The runs, nominal first.
+    pub runs: Vec<CompareRun>,
+    /// Gains that could not be designed or simulated.
+    pub failures: Vec<Failure>,
+    /// Files written (relative to the output directory).
+    pub files: Vec<String>,
+}
+
+fn ratio(a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter().zip(b).map(|(x, y)| x / y).collect()
 }
 
 /// Run `advobs compare`.
-pub fn run(_args: Args) -> Result<Outcome, CliError> {
-    Err(CliError::Failed(
-        "advobs compare is not implemented yet".into(),
-    ))
+pub fn run(args: Args) -> Result<Outcome, CliError> {
+    let problem = super::common::load_problem(&args.file)?;
+    let nominal = crate::lqr::lqr_for(&problem)
+        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    let mut params = simulate::design_params(
+        &problem,
+        args.lambda,
+        args.epsilon,
+        args.delta,
+        args.max_iterations,
+    )?;
+    if args.relative {
+        params.lambda *= nominal.cost;
+    }
+    let setup = simulate::resolve(&problem, &nominal, &args.sim)?;
+    let out = &args.sim.out;
+    simulate::make_out_dir(out)?;
+
+    // The nominal run first: an observer that cannot be placed here is a bad request (exit 2).
+    let nominal_gain = GainChoice {
+        k: nominal.k.clone(),
+        source: "nominal LQR gain K*".into(),
+        design: None,
+        user_supplied: false,
+    };
+    let (nom_record, nom_run) =
+        simulate::simulate_gain(&problem, &setup, "K* (nominal)", &nominal_gain)?;
+
+    let m1 = match args.p1_method {
+        P1Method::Dual => Method::Dual,
+        P1Method::Sdp => Method::Sdp,
+    };
+    let m2 = match args.p2_method {
+        P2Method::Ccp => Method::Ccp,
+        P2Method::Gradient => Method::Gradient,
+    };
+    let (d1, d2) = rayon::join(
+        || design::solve(&problem, &nominal, Objective::Trace, Some(m1), params),
+        || {
+            design::solve(
+                &problem,
+                &nominal,
+                Objective::TraceInverse,
+                Some(m2),
+                params,
+            )
+        },
+    );
+    let mut failures = Vec::new();
+    let mut certified = nom_record.status == "certified";
+    let mut records = vec![("nominal", nom_record, nom_run)];
+    for (tag, fallback, d) in [
+        ("p1", format!("Problem 1 ({})", method_label(m1)), d1),
+        ("p2", format!("Problem 2 ({})", method_label(m2)), d2),
+    ] {
+        let r: DesignResult = match d {
+            Ok(r) => r,
+            Err(CliError::Input(e)) => return Err(CliError::Input(e)),
+            Err(CliError::Failed(e)) => {
+                certified = false;
+                failures.push(Failure {
+                    label: fallback,
+                    error: e,
+                });
+                continue;
+            }
+        };
+        let label = design_label(&r);
+        let gain = GainChoice {
+            k: r.metrics.k.clone(),
+            source: format!("designed here: {label}, lambda = {}", params.lambda),
+            design: Some(r),
+            user_supplied: false,
+        };
+        match simulate::simulate_gain(&problem, &setup, &label, &gain) {
+            Ok((rec, run)) => {
+                certified &= rec.status == "certified";
+                records.push((tag, rec, run));
+            }
+            Err(e) => {
+                certified = false;
+                failures.push(Failure {
+                    label,
+                    error: e.to_string(),
+                });
+            }
+        }
+    }
+
+    let nom_summary = &records[0].2.summary;
+    let runs: Vec<CompareRun> = records
+        .iter()
+        .map(|(tag, rec, run)| CompareRun {
+            tag,
+            run: rec.clone(),
+            rms_ratio_vs_nominal: ratio(
+                &run.summary.rms_error_per_state,
+                &nom_summary.rms_error_per_state,
+            ),
+            rms_ratio_second_half_vs_nominal: ratio(
+                &run.summary.rms_error_second_half_per_state,
+                &nom_summary.rms_error_second_half_per_state,
+            ),
+        })
+        .collect();
+    let plot_runs: Vec<Run> = records
+        .iter()
+        .map(|(tag, rec, run)| Run {
+            label: &rec.label,
+            tag,
+            trajectory: &run.trajectory,
+        })
+        .collect();
+    let mut files = Vec::new();
+    write_out(
+        out,
+        "compare.csv",
+        trajectories::runs_csv(&plot_runs).as_bytes(),
+        &mut files,
+    )?;
+    let name = problem.name.as_deref().unwrap_or("problem");
+    let title = format!(
+        "{name}: the adversary's estimation errors and the running cost (λ = {}, observer poles {})",
+        plot::tick_label(params.lambda),
+        simulate::pole_list(&setup.poles)
+    );
+    let zoom_from = setup.settings.t_end / 4.0;
+    let fig = trajectories::figure4(Some(title), &plot_runs, Some(zoom_from));
+    write_figure(out, "compare", &fig, &mut files)?;
+
+    let summaries: Vec<(&str, &Summary)> = records
+        .iter()
+        .map(|(_, rec, run)| (rec.label.as_str(), &run.summary))
+        .collect();
+    let t_end = setup.settings.t_end;
+    let second = trajectories::rms_table(&summaries, 0, Window::SecondHalf, t_end);
+    let whole = trajectories::rms_table(&summaries, 0, Window::Whole, t_end);
+    let step = records[0].2.trajectory.step;
+    let md = markdown(
+        &problem,
+        &setup,
+        params.lambda,
+        step,
+        &records.iter().map(|(_, r, _)| r).collect::<Vec<_>>(),
+        &failures,
+        &second,
+        &whole,
+    );
+    write_out(out, "compare.md", md.as_bytes(), &mut files)?;
+    files.push("compare.json".into());
+    let status = if certified && failures.is_empty() {
+        "certified"
+    } else {
+        "not_certified"
+    };
+    let report = CompareReport {
+        program: simulate::program(),
+        name: problem.name.clone(),
+        file: args.file.display().to_string(),
+        status,
+        lambda: params.lambda,
+        optimal_cost: nominal.cost,
+        settings: SettingsRecord::of(&setup, &records[0].2.trajectory),
+        runs,
+        failures,
+        files,
+    };
+    let json = to_json(&report)?;
+    std::fs::write(out.join("compare.json"), &json).map_err(|e| {
+        CliError::Failed(format!(
+            "cannot write {}: {e}",
+            out.join("compare.json").display()
+        ))
+    })?;
+    if args.sim.json {
+        println!("{json}");
+    } else {
+        println!(
+            "Comparison on {name} at lambda = {} (J* = {}): K*, Problem 1 and Problem 2 under the same noise and x(0).",
+            plot::tick_label(params.lambda),
+            trajectories::sig3(nominal.cost)
+        );
+        print!("{}", simulate::setup_text(&problem, &setup, step));
+        for r in &report.runs {
+            let d = r.run.design.as_ref().map_or(String::new(), |d| {
+                format!(
+                    ", {} ({} iterations, {:.2} s), excess {} <= lambda",
+                    if d.certified {
+                        "converged".to_string()
+                    } else {
+                        format!("NOT certified: {:?}", d.status)
+                    },
+                    d.iterations,
+                    d.seconds,
+                    trajectories::sig3(d.lq_excess)
+                )
+            });
+            println!(
+                "  {}: ||L|| = {}{d}",
+                r.run.label,
+                trajectories::sig3(r.run.observer.gain_norm)
+            );
+        }
+        println!(
+            "RMS estimation error over t in [{}, {}] (noise-driven part; ratio = RMS / K*'s):",
+            plot::tick_label(t_end / 2.0),
+            plot::tick_label(t_end)
+        );
+        print!("{}", trajectories::table_text(&second));
+        println!(
+            "RMS estimation error over the whole run [0, {}]:",
+            plot::tick_label(t_end)
+        );
+        print!("{}", trajectories::table_text(&whole));
+        for f in &report.failures {
+            println!("FAILED: {}: {}", f.label, f.error);
+        }
+        for r in &report.runs {
+            for n in &r.run.notes {
+                println!("note: {}: {n}", r.run.label);
+            }
+        }
+        println!("Wrote {} in {}.", report.files.join(", "), out.display());
+        println!(
+            "Status: {}",
+            if status == "certified" {
+                "certified"
+            } else {
+                "NOT certified (see above)"
+            }
+        );
+    }
+    Ok(if status == "certified" {
+        Outcome::Certified
+    } else {
+        Outcome::NotCertified
+    })
+}
+
+fn method_label(m: Method) -> &'static str {
+    match m {
+        Method::Dual => "dual",
+        Method::Sdp => "sdp",
+        Method::Ccp => "ccp",
+        Method::Gradient => "gradient",
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn markdown(
+    problem: &crate::model::Problem,
+    setup: &simulate::Setup,
+    lambda: f64,
+    step: f64,
+    runs: &[&RunRecord],
+    failures: &[Failure],
+    second: &Table,
+    whole: &Table,
+) -> String {
+    let name = problem.name.as_deref().unwrap_or("problem");
+    let t_end = setup.settings.t_end;
+    let mut blocks = vec![Block::Paragraph(format!(
+        "The adversary knows `A + BK` and runs a Luenberger observer (poles {}, {}) on \
+         `y = Cx + n(t)` from `x̂(0) = 0`. {}",
+        simulate::pole_list(&setup.poles),
+        setup.poles_source,
+        simulate::setup_text(problem, setup, step)
+            .lines()
+            .skip(1)
+            .collect::<Vec<_>>()
+            .join(" ")
+    ))];
+    let mut gains = Vec::new();
+    for r in runs {
+        let d = r.design.as_ref().map_or(String::new(), |d| {
+            format!(
+                ": status `{:?}`, {} iterations, excess `tr((P − P*)V)` = {}",
+                d.status,
+                d.iterations,
+                trajectories::sig3(d.lq_excess)
+            )
+        });
+        gains.push(format!(
+            "**{}** (`‖L‖` = {}){d}",
+            r.label,
+            trajectories::sig3(r.observer.gain_norm)
+        ));
+    }
+    for f in failures {
+        gains.push(format!("**{}**: FAILED: {}", f.label, f.error));
+    }
+    blocks.push(Block::List(gains));
+    blocks.push(Block::Table(Table {
+        caption: Some(format!(
+            "RMS estimation error per state over t ∈ [{}, {}] (the noise-driven part); ratio = RMS / K*'s RMS:",
+            plot::tick_label(t_end / 2.0),
+            plot::tick_label(t_end)
+        )),
+        ..second.clone()
+    }));
+    blocks.push(Block::Table(Table {
+        caption: Some(format!(
+            "RMS estimation error per state over the whole run [0, {}] (includes the transient from `e(0) = x(0)`):",
+            plot::tick_label(t_end)
+        )),
+        ..whole.clone()
+    }));
+    blocks.push(Block::Figure(FigureRef {
+        id: "compare".into(),
+        alt: "Figure 4: estimation errors and running cost per gain".into(),
+        caption: "**Figure 4.** Estimation errors `e = x − x̂` per state (left), the same after \
+                  the observer's transient on a zoomed axis (middle) and the running LQ cost \
+                  (right), one row per gain. Data: `compare.csv`."
+            .into(),
+        svg: String::new(),
+        png_path: "compare.png".into(),
+        svg_path: "compare.svg".into(),
+    }));
+    let doc = Document {
+        title: format!("advobs compare: {name} at λ = {}", plot::tick_label(lambda)),
+        blocks,
+    };
+    crate::report::paper::to_markdown(&doc)
 }

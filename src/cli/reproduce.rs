@@ -34,6 +34,7 @@ use crate::metrics::{self, GainMetrics};
 use crate::model::Problem;
 use crate::report::paper::{self, Block, Check, Document, FigureRef, Table};
 use crate::report::plot::{self, Figure, LegendPosition, Line, Marker, Panel, Rgb, Series};
+use crate::report::trajectories;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
@@ -1450,104 +1451,21 @@ fn figure3(r: &DesignResult) -> Figure {
 /// Start of the zoomed window of Figure 4's middle column (after the observer's transient).
 const ZOOM_FROM: f64 = 5.0;
 
-fn figure4(out: &Fig4Out) -> Figure {
-    let mut panels = Vec::new();
-    let letters = ['a', 'b', 'c'];
-    let t_end = out.results.t_end;
-    // Shared axes per column, so that the rows can be compared.
-    let range = |vals: &mut dyn Iterator<Item = f64>| {
-        let (lo, hi) = vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-            (l.min(v), h.max(v))
-        });
-        (lo.is_finite() && hi > lo).then(|| {
-            let pad = 0.06 * (hi - lo);
-            (lo - pad, hi + pad)
+fn fig4_runs(out: &Fig4Out) -> Vec<trajectories::Run<'_>> {
+    out.trajectories
+        .iter()
+        .zip(["nominal", "alg1", "alg2"])
+        .map(|((label, tr), tag)| trajectories::Run {
+            label,
+            tag,
+            trajectory: tr,
         })
-    };
-    let full = range(
-        &mut out
-            .trajectories
-            .iter()
-            .flat_map(|(_, tr)| tr.error.iter().flatten().copied()),
-    );
-    let zoom = range(&mut out.trajectories.iter().flat_map(|(_, tr)| {
-        tr.t.iter()
-            .zip(&tr.error)
-            .filter(|(t, _)| **t >= ZOOM_FROM)
-            .flat_map(|(_, r)| r.iter().copied())
-    }));
-    let cost = range(
-        &mut out
-            .trajectories
-            .iter()
-            .flat_map(|(_, tr)| tr.cost.iter().copied()),
-    );
-    for (i, (label, tr)) in out.trajectories.iter().enumerate() {
-        let letter = letters.get(i).copied().unwrap_or('?');
-        let n = tr.error.first().map_or(0, |r| r.len());
-        let mut e = Panel::new(
-            format!("({letter}) {label}: estimation errors"),
-            "time t",
-            "e(t) = x(t) − x̂(t)",
-        )
-        .with_legend(LegendPosition::UpperRight);
-        let mut z = Panel::new(
-            format!(
-                "({letter}) {label}: errors for t ≥ {} (zoom)",
-                plot::tick_label(ZOOM_FROM)
-            ),
-            "time t",
-            "e(t)  (×10⁻³)",
-        )
-        .with_legend(LegendPosition::UpperRight);
-        for s in 0..n {
-            let color = plot::PALETTE[s % plot::PALETTE.len()];
-            e = e.with_series(
-                Series::line(
-                    format!("e{}", sub(s + 1)),
-                    tr.t.iter()
-                        .zip(&tr.error)
-                        .map(|(t, r)| (*t, r[s]))
-                        .collect(),
-                )
-                .with_color(color),
-            );
-            z = z.with_series(
-                Series::line(
-                    format!("e{}", sub(s + 1)),
-                    tr.t.iter()
-                        .zip(&tr.error)
-                        .filter(|(t, _)| **t >= ZOOM_FROM)
-                        .map(|(t, r)| (*t, 1e3 * r[s]))
-                        .collect(),
-                )
-                .with_color(color),
-            );
-        }
-        e.y_range = full.map(|(lo, hi)| (lo, hi + 0.25 * (hi - lo)));
-        // In units of 1e-3 (integer-valued ticks), with room above the data for the legend.
-        z.y_range = zoom.map(|(lo, hi)| (1e3 * lo, 1e3 * (hi + 0.45 * (hi - lo))));
-        z.x_range = Some((ZOOM_FROM, t_end));
-        let mut c = Panel::new(
-            format!("({letter}) {label}: running cost"),
-            "time t",
-            "∫ x'Qx + u'Ru dt",
-        )
-        .with_legend(LegendPosition::LowerRight)
-        .with_series(
-            Series::line(
-                "J(t)",
-                tr.t.iter().zip(&tr.cost).map(|(t, c)| (*t, *c)).collect(),
-            )
-            .with_color(plot::PALETTE[7]),
-        );
-        c.y_range = cost;
-        panels.push(e);
-        panels.push(z);
-        panels.push(c);
-    }
-    Figure {
-        title: Some(format!(
+        .collect()
+}
+
+fn figure4(out: &Fig4Out) -> Figure {
+    trajectories::figure4(
+        Some(format!(
             "Figure 4 — ADMIRE: the adversary's estimation errors and the running cost (λ = 1, observer poles {})",
             out.results
                 .observer_poles
@@ -1556,39 +1474,13 @@ fn figure4(out: &Fig4Out) -> Figure {
                 .collect::<Vec<_>>()
                 .join(", ")
         )),
-        panels,
-        columns: 3,
-        panel_size: (560, 340),
-    }
+        &fig4_runs(out),
+        Some(ZOOM_FROM),
+    )
 }
 
 fn fig4_csv(out: &Fig4Out) -> String {
-    let mut s = String::from("t");
-    for (i, (label, tr)) in out.trajectories.iter().enumerate() {
-        let n = tr.error.first().map_or(0, |r| r.len());
-        let tag = ["nominal", "alg1", "alg2"]
-            .get(i)
-            .copied()
-            .unwrap_or("gain");
-        let _ = label;
-        for k in 0..n {
-            s.push_str(&format!(",{tag}_e{}", k + 1));
-        }
-        s.push_str(&format!(",{tag}_cost"));
-    }
-    s.push('\n');
-    let rows = out.trajectories.first().map_or(0, |(_, t)| t.t.len());
-    for k in 0..rows {
-        s.push_str(&format!("{}", out.trajectories[0].1.t[k]));
-        for (_, tr) in &out.trajectories {
-            for v in &tr.error[k] {
-                s.push_str(&format!(",{v:e}"));
-            }
-            s.push_str(&format!(",{:e}", tr.cost[k]));
-        }
-        s.push('\n');
-    }
-    s
+    trajectories::runs_csv(&fig4_runs(out))
 }
 
 fn fig3_csv(r: &DesignResult) -> String {

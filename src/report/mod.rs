@@ -3,3 +3,4 @@
 pub mod paper;
 pub mod plot;
 pub mod table;
+pub mod trajectories;

@@ -540,7 +540,29 @@ pub fn linear_ticks(lo: f64, hi: f64, max: usize) -> Vec<f64> {
         .unwrap_or(10.0 * p);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step).floor() as i64;
-    (first..=last).map(|i| i as f64 * step).collect()
+    (first..=last)
+        .map(|i| snap_to_zero(i as f64 * step, step))
+        .collect()
+}
+
+/// `v`, or exactly 0 when `|v|` is within `1e-9 * spacing` of zero: tick generators that step
+/// from an arbitrary start (plotters' own linear axes) land on `3.47e-18` instead of 0.
+pub fn snap_to_zero(v: f64, spacing: f64) -> f64 {
+    if v.abs() <= 1e-9 * spacing.abs() {
+        0.0
+    } else {
+        v
+    }
+}
+
+/// Spacing bound used to snap a linear axis' ticks to zero: the axis span over the largest
+/// number of labels requested (8), divided by 10 so it never exceeds the true tick spacing.
+fn snap_spacing(range: (f64, f64), log: bool) -> f64 {
+    if log {
+        0.0
+    } else {
+        (range.1 - range.0).abs() / 80.0
+    }
 }
 
 impl Ranged for Log10Axis {
@@ -616,7 +638,7 @@ fn draw_panel_on<'a, DB, X, Y>(
     panel: &Panel,
     x: X,
     y: Y,
-    yr: (f64, f64),
+    (xr, yr): ((f64, f64), (f64, f64)),
 ) -> Result<(), PlotError>
 where
     DB: DrawingBackend + 'a,
@@ -631,15 +653,17 @@ where
         .y_label_area_size(78)
         .build_cartesian_2d(x, y)
         .map_err(be)?;
-    let fmt = |v: &f64| tick_label(*v);
+    let (x_snap, y_snap) = (snap_spacing(xr, panel.x_log), snap_spacing(yr, panel.y_log));
+    let x_fmt = |v: &f64| tick_label(snap_to_zero(*v, x_snap));
+    let y_fmt = |v: &f64| tick_label(snap_to_zero(*v, y_snap));
     chart
         .configure_mesh()
         .x_desc(panel.x_label.as_str())
         .y_desc(panel.y_label.as_str())
         .label_style((FONT, 15))
         .axis_desc_style((FONT, 17))
-        .x_label_formatter(&fmt)
-        .y_label_formatter(&fmt)
+        .x_label_formatter(&x_fmt)
+        .y_label_formatter(&y_fmt)
         .x_labels(8)
         .y_labels(8)
         .light_line_style(RGBColor(0, 0, 0).mix(0.05))
@@ -810,10 +834,10 @@ fn draw_panel<DB: DrawingBackend>(
         )));
     }
     match (panel.x_log, panel.y_log) {
-        (false, false) => draw_panel_on(area, panel, lin_coord(xr), lin_coord(yr), yr),
-        (true, false) => draw_panel_on(area, panel, log_coord(xr), lin_coord(yr), yr),
-        (false, true) => draw_panel_on(area, panel, lin_coord(xr), log_coord(yr), yr),
-        (true, true) => draw_panel_on(area, panel, log_coord(xr), log_coord(yr), yr),
+        (false, false) => draw_panel_on(area, panel, lin_coord(xr), lin_coord(yr), (xr, yr)),
+        (true, false) => draw_panel_on(area, panel, log_coord(xr), lin_coord(yr), (xr, yr)),
+        (false, true) => draw_panel_on(area, panel, lin_coord(xr), log_coord(yr), (xr, yr)),
+        (true, true) => draw_panel_on(area, panel, log_coord(xr), log_coord(yr), (xr, yr)),
     }
 }
 

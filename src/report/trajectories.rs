@@ -1,0 +1,410 @@
+//! Figure 4 of the paper (Section V-B): the adversary's estimation errors `e = x - x_hat` and
+//! the running LQ cost, one row per gain, plus the CSV files and the RMS tables of the same
+//! runs. Shared by `advobs simulate`, `advobs compare` and `advobs reproduce`.
+//!
+//! A row of [`figure4`] has the estimation errors of every state over the whole run, optionally
+//! the same errors after the observer's transient on a zoomed axis (the noise-driven part, where
+//! the designs differ), and the running cost. Axes are shared down each column so the rows can be
+//! compared.
+
+use super::paper::Table;
+use super::plot::{self, Figure, LegendPosition, Panel, Series};
+use crate::adversary::{Summary, Trajectory};
+use std::fmt::Write as _;
+
+/// Largest number of states that get a legend entry each (beyond, the lines are unlabelled).
+pub const MAX_LEGEND_STATES: usize = 10;
+
+/// Largest number of points drawn per series (longer runs are thinned evenly; the CSV keeps
+/// every sample).
+pub const MAX_PLOT_POINTS: usize = 5000;
+
+/// One gain's run, as plotted and tabulated.
+#[derive(Debug, Clone, Copy)]
+pub struct Run<'a> {
+    /// Label in titles and tables, e.g. `"K* (nominal)"`.
+    pub label: &'a str,
+    /// Short tag for CSV column names, e.g. `"nominal"` (no commas).
+    pub tag: &'a str,
+    /// The trajectory.
+    pub trajectory: &'a Trajectory,
+}
+
+/// `i` (1-based) as Unicode subscript digits, e.g. `12 -> "₁₂"`.
+pub fn subscript(i: usize) -> String {
+    i.to_string()
+        .chars()
+        .map(|c| {
+            c.to_digit(10)
+                .and_then(|d| char::from_u32(0x2080 + d))
+                .unwrap_or(c)
+        })
+        .collect()
+}
+
+/// `k` as Unicode superscript, e.g. `-3 -> "⁻³"`.
+pub fn superscript(k: i32) -> String {
+    const DIGITS: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let mut s = String::new();
+    if k < 0 {
+        s.push('⁻');
+    }
+    for c in k.unsigned_abs().to_string().chars() {
+        if let Some(d) = c.to_digit(10) {
+            s.push(DIGITS[d as usize]);
+        }
+    }
+    s
+}
+
+/// Range of `vals` padded by 6% on each side (`None` when empty or constant).
+fn padded_range(vals: &mut dyn Iterator<Item = f64>) -> Option<(f64, f64)> {
+    let (lo, hi) = vals
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
+    (lo.is_finite() && hi > lo).then(|| {
+        let pad = 0.06 * (hi - lo);
+        (lo - pad, hi + pad)
+    })
+}
+
+/// Indices of at most [`MAX_PLOT_POINTS`] samples, evenly spaced, always with the last one.
+fn thinned(len: usize) -> Vec<usize> {
+    if len <= MAX_PLOT_POINTS {
+        return (0..len).collect();
+    }
+    let stride = len.div_ceil(MAX_PLOT_POINTS);
+    let mut idx: Vec<usize> = (0..len).step_by(stride).collect();
+    if idx.last() != Some(&(len - 1)) {
+        idx.push(len - 1);
+    }
+    idx
+}
+
+/// Power of ten (a multiple of 3) to show the zoomed errors in: `-3` for errors of order
+/// `1e-3 .. 1`, `0` for errors of order one or more.
+fn zoom_exponent(max_abs: f64) -> i32 {
+    if !(max_abs.is_finite() && max_abs > 0.0) || max_abs >= 1.0 {
+        return 0;
+    }
+    let e = max_abs.log10().floor() as i32;
+    3 * e.div_euclid(3)
+}
+
+/// Figure 4: one row per run with the estimation errors per state, optionally (with
+/// `zoom_from = Some(t)`) the errors for `t >= zoom_from` on a zoomed axis, and the running cost.
+///
+/// Rows are lettered (a), (b), ... when there is more than one run. Axes are shared down each
+/// column. `title` goes over the whole figure.
+pub fn figure4(title: Option<String>, runs: &[Run], zoom_from: Option<f64>) -> Figure {
+    let t_end = runs
+        .iter()
+        .filter_map(|r| r.trajectory.t.last().copied())
+        .fold(0.0f64, f64::max);
+    let zoom_from = zoom_from.filter(|z| z.is_finite() && *z > 0.0 && *z < t_end);
+    let full = padded_range(
+        &mut runs
+            .iter()
+            .flat_map(|r| r.trajectory.error.iter().flatten().copied()),
+    );
+    let zoomed = |r: &Run<'_>, z: f64| -> Vec<usize> {
+        (0..r.trajectory.t.len())
+            .filter(|&k| r.trajectory.t[k] >= z)
+            .collect()
+    };
+    let zoom = zoom_from.and_then(|z| {
+        padded_range(&mut runs.iter().flat_map(|r| {
+            zoomed(r, z)
+                .into_iter()
+                .flat_map(|k| r.trajectory.error[k].iter().copied())
+        }))
+    });
+    let exponent = zoom.map_or(0, |(lo, hi)| zoom_exponent(lo.abs().max(hi.abs())));
+    let scale = 10f64.powi(-exponent);
+    let cost = padded_range(&mut runs.iter().flat_map(|r| r.trajectory.cost.iter().copied()));
+    let lettered = runs.len() > 1;
+    let mut panels = Vec::new();
+    for (i, run) in runs.iter().enumerate() {
+        let tr = run.trajectory;
+        let prefix = if lettered {
+            let letter = char::from_u32('a' as u32 + (i as u32 % 26)).unwrap_or('?');
+            format!("({letter}) {}", run.label)
+        } else {
+            run.label.to_string()
+        };
+        let n = tr.error.first().map_or(0, |r| r.len());
+        let label = |s: usize| {
+            if n <= MAX_LEGEND_STATES {
+                format!("e{}", subscript(s + 1))
+            } else {
+                String::new()
+            }
+        };
+        let idx = thinned(tr.t.len());
+        let mut e = Panel::new(
+            format!("{prefix}: estimation errors"),
+            "time t",
+            "e(t) = x(t) − x̂(t)",
+        )
+        .with_legend(LegendPosition::UpperRight);
+        for s in 0..n {
+            e = e.with_series(
+                Series::line(
+                    label(s),
+                    idx.iter().map(|&k| (tr.t[k], tr.error[k][s])).collect(),
+                )
+                .with_color(plot::PALETTE[s % plot::PALETTE.len()]),
+            );
+        }
+        // Room above the data for the legend.
+        e.y_range = full.map(|(lo, hi)| (lo, hi + 0.25 * (hi - lo)));
+        panels.push(e);
+        if let Some(z0) = zoom_from {
+            let y_label = if exponent == 0 {
+                "e(t)".to_string()
+            } else {
+                format!("e(t)  (×10{})", superscript(exponent))
+            };
+            let mut z = Panel::new(
+                format!("{prefix}: errors for t ≥ {} (zoom)", plot::tick_label(z0)),
+                "time t",
+                y_label,
+            )
+            .with_legend(LegendPosition::UpperRight);
+            let zk = zoomed(run, z0);
+            let keep: Vec<usize> = thinned(zk.len()).into_iter().map(|j| zk[j]).collect();
+            for s in 0..n {
+                z = z.with_series(
+                    Series::line(
+                        label(s),
+                        keep.iter()
+                            .map(|&k| (tr.t[k], scale * tr.error[k][s]))
+                            .collect(),
+                    )
+                    .with_color(plot::PALETTE[s % plot::PALETTE.len()]),
+                );
+            }
+            z.y_range = zoom.map(|(lo, hi)| (scale * lo, scale * (hi + 0.45 * (hi - lo))));
+            z.x_range = Some((z0, t_end));
+            panels.push(z);
+        }
+        let mut c = Panel::new(
+            format!("{prefix}: running cost"),
+            "time t",
+            "∫ x'Qx + u'Ru dt",
+        )
+        .with_legend(LegendPosition::LowerRight)
+        .with_series(
+            Series::line("J(t)", idx.iter().map(|&k| (tr.t[k], tr.cost[k])).collect())
+                .with_color(plot::PALETTE[7]),
+        );
+        c.y_range = cost;
+        panels.push(c);
+    }
+    Figure {
+        title,
+        panels,
+        columns: if zoom_from.is_some() { 3 } else { 2 },
+        panel_size: (560, 340),
+    }
+}
+
+/// One run as CSV: `t, x1..xn, xhat1..xhatn, e1..en, cost`, one row per time sample (numbers
+/// in Rust's shortest round-trip form, so the file reproduces the run exactly).
+pub fn simulation_csv(tr: &Trajectory) -> String {
+    let n = tr.x.first().map_or(0, |r| r.len());
+    let mut s = String::from("t");
+    for prefix in ["x", "xhat", "e"] {
+        for i in 1..=n {
+            let _ = write!(s, ",{prefix}{i}");
+        }
+    }
+    s.push_str(",cost\n");
+    for k in 0..tr.t.len() {
+        let _ = write!(s, "{}", tr.t[k]);
+        for row in [&tr.x[k], &tr.x_hat[k], &tr.error[k]] {
+            for v in row {
+                let _ = write!(s, ",{v:e}");
+            }
+        }
+        let _ = writeln!(s, ",{:e}", tr.cost[k]);
+    }
+    s
+}
+
+/// Several runs on the same time grid as CSV: `t`, then for each run `{tag}_e1..{tag}_en,
+/// {tag}_cost` (rows up to the shortest run).
+pub fn runs_csv(runs: &[Run]) -> String {
+    let mut s = String::from("t");
+    for r in runs {
+        let n = r.trajectory.error.first().map_or(0, |e| e.len());
+        for k in 1..=n {
+            let _ = write!(s, ",{}_e{k}", r.tag);
+        }
+        let _ = write!(s, ",{}_cost", r.tag);
+    }
+    s.push('\n');
+    let rows = runs.iter().map(|r| r.trajectory.t.len()).min().unwrap_or(0);
+    for k in 0..rows {
+        let _ = write!(s, "{}", runs[0].trajectory.t[k]);
+        for r in runs {
+            for v in &r.trajectory.error[k] {
+                let _ = write!(s, ",{v:e}");
+            }
+            let _ = write!(s, ",{:e}", r.trajectory.cost[k]);
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// A number to 3 significant digits (scientific outside `[1e-3, 1e5)`).
+pub fn sig3(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
+        return "—".into();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        return format!("{v:.2e}");
+    }
+    let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+    format!("{v:.decimals$}")
+}
+
+/// Which RMS of a [`Summary`] a table shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Window {
+    /// Over the whole run (includes the transient from `e(0) = x(0)`).
+    Whole,
+    /// Over `t >= t_end / 2` (the noise-driven part).
+    SecondHalf,
+}
+
+impl Window {
+    fn pick(self, s: &Summary) -> &[f64] {
+        match self {
+            Window::Whole => &s.rms_error_per_state,
+            Window::SecondHalf => &s.rms_error_second_half_per_state,
+        }
+    }
+}
+
+/// One run's summary as a table: a row per state with its RMS error over the whole run, over
+/// the second half, and its peak error.
+pub fn summary_table(summary: &Summary, t_end: f64) -> Table {
+    let half = plot::tick_label(t_end / 2.0);
+    Table {
+        caption: None,
+        header: vec![
+            "state".into(),
+            "RMS error".into(),
+            format!("RMS error (t ≥ {half})"),
+            "peak error".into(),
+        ],
+        rows: (0..summary.rms_error_per_state.len())
+            .map(|i| {
+                vec![
+                    format!("x{}", i + 1),
+                    sig3(summary.rms_error_per_state[i]),
+                    sig3(summary.rms_error_second_half_per_state[i]),
+                    sig3(summary.peak_error_per_state[i]),
+                ]
+            })
+            .collect(),
+        reference_rows: vec![],
+    }
+}
+
+/// RMS estimation errors of several runs: a row per state, a column per run, and after every
+/// run but the `reference` one a `ratio` column (its RMS over the reference run's). A last row
+/// holds the running cost at `t_end` (its ratio too).
+pub fn rms_table(runs: &[(&str, &Summary)], reference: usize, window: Window, t_end: f64) -> Table {
+    let mut header = vec!["state".to_string()];
+    for (i, (label, _)) in runs.iter().enumerate() {
+        header.push(label.to_string());
+        if i != reference {
+            header.push("ratio".into());
+        }
+    }
+    let n = runs
+        .iter()
+        .map(|(_, s)| window.pick(s).len())
+        .max()
+        .unwrap_or(0);
+    let cell = |v: Option<&f64>| v.map_or("—".to_string(), |v| sig3(*v));
+    let ratio = |a: Option<f64>, b: Option<f64>| match (a, b) {
+        (Some(a), Some(b)) if b != 0.0 => format!("{}×", sig3(a / b)),
+        _ => "—".to_string(),
+    };
+    let reference_summary = runs.get(reference).map(|(_, s)| *s);
+    let mut rows = Vec::with_capacity(n + 1);
+    for i in 0..n {
+        let mut row = vec![format!("x{}", i + 1)];
+        let r = reference_summary.and_then(|s| window.pick(s).get(i).copied());
+        for (j, (_, s)) in runs.iter().enumerate() {
+            let v = window.pick(s).get(i);
+            row.push(cell(v));
+            if j != reference {
+                row.push(ratio(v.copied(), r));
+            }
+        }
+        rows.push(row);
+    }
+    let mut row = vec![format!("cost J({})", plot::tick_label(t_end))];
+    for (j, (_, s)) in runs.iter().enumerate() {
+        row.push(sig3(s.final_cost));
+        if j != reference {
+            row.push(ratio(
+                Some(s.final_cost),
+                reference_summary.map(|r| r.final_cost),
+            ));
+        }
+    }
+    rows.push(row);
+    Table {
+        caption: None,
+        header,
+        rows,
+        reference_rows: vec![],
+    }
+}
+
+/// A [`Table`] as aligned plain text (for the terminal).
+pub fn table_text(t: &Table) -> String {
+    super::table::grid(&t.header, &t.rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn subscripts_and_superscripts() {
+        assert_eq!(subscript(12), "₁₂");
+        assert_eq!(superscript(-3), "⁻³");
+        assert_eq!(superscript(6), "⁶");
+    }
+
+    #[test]
+    fn zoom_exponent_is_a_multiple_of_three() {
+        assert_eq!(zoom_exponent(0.02), -3);
+        assert_eq!(zoom_exponent(0.0009), -6);
+        assert_eq!(zoom_exponent(0.5), -3);
+        assert_eq!(zoom_exponent(3.0), 0);
+        assert_eq!(zoom_exponent(0.0), 0);
+    }
+
+    #[test]
+    fn thinning_keeps_the_ends() {
+        let idx = thinned(20001);
+        assert!(idx.len() <= MAX_PLOT_POINTS + 1);
+        assert_eq!(idx[0], 0);
+        assert_eq!(*idx.last().unwrap(), 20000);
+        assert_eq!(thinned(10), (0..10).collect::<Vec<_>>());
+    }
+}
