@@ -267,3 +267,21 @@ fn unknown_key_message_stays_one_line() {
         assert!(msg.contains("\\n") || msg.contains("\\t"), "{msg}");
     }
 }
+
+/// A pole near `f64::MAX` overflowed `U_1'(A - l I)` to infinity inside the observer placement
+/// (`U_1` the complement of range C'), and nalgebra's SVD of the eigenvector equations panicked
+/// ("Singular value was NaN") (`place_pole_overflow`). Now a typed error naming the overflow.
+#[test]
+fn place_with_a_pole_near_f64_max_is_an_error() {
+    use advobs::adversary::place::{self, PlaceError};
+    let a = mat(&[&[-5.5, -8.0], &[-5.5, -8.0]]);
+    let b = mat(&[&[-5.5], &[f64::MAX]]);
+    let c = mat(&[&[-8.0, -5.5]]);
+    let poles = [(f64::MAX, -8.0), (f64::MAX, 8.0)];
+    // (A, C) is observable: the overflow is met (this call used to panic).
+    let r = place::place_observer(&a, &c, &poles);
+    assert!(matches!(r, Err(PlaceError::NonFinite { .. })), "{r:?}");
+    // (A, B) is not controllable relative to ||B|| ~ 1e308: refused before that.
+    let r = place::place(&a, &b, &poles);
+    assert!(matches!(r, Err(PlaceError::Uncontrollable { .. })), "{r:?}");
+}

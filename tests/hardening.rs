@@ -806,3 +806,136 @@ fn simulation_with_huge_dynamics_is_refused_not_hung() {
         Err(_) => panic!("simulate did not return within 60 s"),
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Eigenvalue iterations that stall.
+
+/// Run `f` on another thread; a hang fails the test after `secs` instead of blocking the run.
+fn within<T: Send + 'static>(what: &str, secs: u64, f: impl FnOnce() -> T + Send + 'static) -> T {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = tx.send(f());
+    });
+    match rx.recv_timeout(std::time::Duration::from_secs(secs)) {
+        Ok(v) => v,
+        Err(_) => panic!("{what}: no result within {secs} s (panicked or hung)"),
+    }
+}
+
+/// `n x n` matrix with ones on the first subdiagonal (nilpotent; `x_{i+1}' = x_i`).
+fn lower_shift(n: usize) -> Mat {
+    Mat::from_fn(n, n, |i, j| if i == j + 1 { 1.0 } else { 0.0 })
+}
+
+/// The permutation matrix of an `n`-cycle: its eigenvalues are the `n`-th roots of unity.
+fn cycle(n: usize) -> Mat {
+    Mat::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 })
+}
+
+/// nalgebra's real Schur iteration (no exceptional shifts) never converges on the 3 x 3 lower
+/// shift or a 10-cycle: its uncapped `schur()` / `complex_eigenvalues()` spin for ever (checked
+/// under `timeout 20`), and with the iteration cap `closed_loop_eigenvalues` returned `None`, so
+/// such a closed loop counted as not stabilizing and the PBH test of a problem file failed. Now
+/// faer's QR algorithm is the fallback. Expected values: closed forms (0, roots of unity, the
+/// trace for a Jordan block, whose computed eigenvalues spread by `eps^(1/k)`).
+#[test]
+fn eigenvalues_of_matrices_that_stall_qr() {
+    let ev = within("3 x 3 shift", 60, || {
+        linalg::closed_loop_eigenvalues(&lower_shift(3))
+    });
+    let ev = ev.expect("eigenvalues of the 3 x 3 lower shift");
+    assert_eq!(ev.len(), 3);
+    for (re, im) in &ev {
+        assert!(re.hypot(*im) < 1e-4, "{ev:?}");
+    }
+    for n in [10, 20, 40] {
+        let ev = within("cycle", 60, move || {
+            linalg::closed_loop_eigenvalues(&cycle(n))
+        });
+        let ev = ev.expect("eigenvalues of a cycle");
+        let mut want: Vec<(f64, f64)> = (0..n)
+            .map(|k| {
+                let t = 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                (t.cos(), t.sin())
+            })
+            .collect();
+        want.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        for (got, want) in ev.iter().zip(&want) {
+            let d = (got.0 - want.0).hypot(got.1 - want.1);
+            assert!(d < 1e-10, "{n}-cycle: {got:?} vs {want:?}");
+        }
+        assert!(linalg::max_real_eigenvalue(&cycle(n)) > 0.999);
+    }
+    // A 63 x 63 nilpotent Jordan block (the largest order on the nalgebra path), and 5 x 5
+    // Jordan blocks at -1 scaled to 1e150 and 1e-150: defective, so only the trace is sharp.
+    let ev = within("63 x 63 shift", 60, || {
+        linalg::closed_loop_eigenvalues(&lower_shift(63))
+    });
+    let ev = ev.expect("eigenvalues of the 63 x 63 lower shift");
+    assert_eq!(ev.len(), 63);
+    let (sr, si) = ev.iter().fold((0.0, 0.0), |s, e| (s.0 + e.0, s.1 + e.1));
+    assert!(sr.abs() < 1e-10 && si.abs() < 1e-10, "trace {sr} {si}");
+    for s in [1e150, 1e-150, 1.0] {
+        let j = (lower_shift(5) - Mat::identity(5, 5)) * s;
+        let ev = within("scaled Jordan block", 60, move || {
+            linalg::closed_loop_eigenvalues(&j)
+        });
+        let ev = ev.expect("eigenvalues of a scaled Jordan block");
+        for (re, im) in &ev {
+            assert!((re + s).hypot(*im) < 1e-2 * s, "{s:e}: {ev:?}");
+        }
+        let sum: f64 = ev.iter().map(|e| e.0).sum();
+        assert!((sum + 5.0 * s).abs() < 1e-12 * s, "{s:e}: trace {sum:e}");
+    }
+}
+
+/// A chain of integrators written with the lower shift (`x_1' = u`, `x_{i+1}' = x_i`) used to be
+/// refused by the problem validation, whose PBH test needs the eigenvalues of `A`. Now it
+/// validates, and its LQR design is checked by the residual recomputed here.
+#[test]
+fn integrator_chain_validates_and_solves() {
+    let a = lower_shift(3);
+    let b = mat(&[&[1.0], &[0.0], &[0.0]]);
+    let c = mat(&[&[0.0, 0.0, 1.0]]);
+    let p = within("validation", 60, move || {
+        Problem::new(
+            None,
+            a,
+            b,
+            c,
+            Mat::identity(3, 3),
+            Mat::identity(1, 1),
+            Mat::identity(3, 3),
+            DesignDefaults::default(),
+        )
+    })
+    .expect("a controllable chain of integrators is a valid problem");
+    assert_eq!(*p.controllability(), Controllability::Controllable);
+    let l = lqr::lqr_for(&p).expect("LQR");
+    check_nominal(&p, &l);
+    // The observability test goes through the transpose: the upper shift, observed at x_3.
+    let modes = linalg::pbh::unobservable_modes(&p.a, &p.c, linalg::pbh::DEFAULT_PBH_TOL);
+    assert_eq!(modes, Ok(Vec::new()));
+    let modes =
+        linalg::pbh::unobservable_modes(&p.a, &mat(&[&[1.0, 0.0, 0.0]]), 1e-10).expect("PBH");
+    assert_eq!(modes.len(), 1, "x_1 alone does not see x_2, x_3: {modes:?}");
+    assert!(modes[0].0.hypot(modes[0].1) < 1e-4);
+}
+
+/// Symmetric spectra of non-finite matrices are NaN (nalgebra's uncapped symmetric QR is not
+/// run on them), and `(M + M') / 2` no longer overflows for entries near `f64::MAX`.
+#[test]
+fn symmetric_eigenvalues_extreme_entries() {
+    let nan = mat(&[&[1.0, f64::NAN], &[f64::NAN, 1.0]]);
+    let ev = within("NaN", 60, move || linalg::sym_eigenvalues(&nan));
+    assert!(ev.len() == 2 && ev.iter().all(|e| e.is_nan()), "{ev:?}");
+    let inf = mat(&[&[1.0, f64::INFINITY], &[0.0, 1.0]]);
+    let ev = within("inf", 60, move || linalg::sym_eigenvalues(&inf));
+    assert!(ev.iter().all(|e| e.is_nan()), "{ev:?}");
+    // [[1, 1/2], [1/2, 1]] * 1e308: eigenvalues 1.5e308 and 5e307.
+    let big = mat(&[&[1e308, 5e307], &[5e307, 1e308]]);
+    let ev = linalg::sym_eigenvalues(&big);
+    assert!((ev[0] / 1.5e308 - 1.0).abs() < 1e-14, "{ev:?}");
+    assert!((ev[1] / 5e307 - 1.0).abs() < 1e-14, "{ev:?}");
+    assert!((linalg::min_sym_eigenvalue(&big) / 5e307 - 1.0).abs() < 1e-14);
+}

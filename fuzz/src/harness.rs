@@ -292,7 +292,16 @@ pub fn run_solvers(x: &SolverInput) {
         );
     }
     if let Ok(s) = linalg::care(&x.a, &x.b, &x.q, &x.r) {
-        check_care(&x.a, &x.b, &x.q, &x.r, &s.x, &s.gain, s.residual);
+        check_care(
+            &x.a,
+            &x.b,
+            &x.q,
+            &x.r,
+            &s.x,
+            &s.gain,
+            s.residual,
+            s.max_real_closed_loop,
+        );
     }
     if let Ok(l) = lqr::lqr(&x.a, &x.b, &x.q, &x.r, &x.v) {
         assert!(
@@ -300,7 +309,16 @@ pub fn run_solvers(x: &SolverInput) {
             "lqr returned a non-finite cost {}",
             l.cost
         );
-        check_care(&x.a, &x.b, &x.q, &x.r, &l.p, &(-&l.k), l.riccati_residual);
+        check_care(
+            &x.a,
+            &x.b,
+            &x.q,
+            &x.r,
+            &l.p,
+            &(-&l.k),
+            l.riccati_residual,
+            l.max_real_closed_loop,
+        );
     }
     place_checks(x);
     mismatched_shapes(x);
@@ -330,6 +348,7 @@ pub fn run_solvers(x: &SolverInput) {
         &nominal.p,
         &(-&nominal.k),
         nominal.riccati_residual,
+        nominal.max_real_closed_loop,
     );
     let eps = Some(x.epsilon);
     if let Ok(m) = metrics::evaluate(&problem, &nominal, &nominal.k, eps) {
@@ -399,8 +418,19 @@ fn mismatched_shapes(x: &SolverInput) {
 
 /// A CARE solution that was returned as `Ok` must be what it claims: finite, symmetric,
 /// stabilizing, with a small residual, recomputed here from the gain (`X B R^-1 B' X` as
-/// `gain' R gain`) rather than with the solver's factored form.
-fn check_care(a: &Mat, b: &Mat, q: &Mat, r: &Mat, x: &Mat, gain: &Mat, claimed: f64) {
+/// `gain' R gain`) rather than with the solver's factored form. `claimed_max_re` is the
+/// solver's own evidence (largest real part of the closed-loop eigenvalues).
+#[allow(clippy::too_many_arguments)]
+fn check_care(
+    a: &Mat,
+    b: &Mat,
+    q: &Mat,
+    r: &Mat,
+    x: &Mat,
+    gain: &Mat,
+    claimed: f64,
+    claimed_max_re: f64,
+) {
     let n = a.nrows();
     assert_eq!(x.shape(), (n, n));
     assert_eq!(gain.shape(), (b.ncols(), n));
@@ -408,24 +438,32 @@ fn check_care(a: &Mat, b: &Mat, q: &Mat, r: &Mat, x: &Mat, gain: &Mat, claimed: 
         linalg::is_finite(x) && linalg::is_finite(gain),
         "non-finite CARE solution"
     );
+    // The evidence must be what `CareSettings::default()` certifies.
     assert!(
         claimed <= 1e-10,
         "CARE returned Ok with claimed residual {claimed:e}"
     );
-    let cl = a - b * gain;
-    if let Some(ev) = linalg::closed_loop_eigenvalues(&cl) {
-        let max_re = ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max);
-        let scale = a.norm() + (b * gain).norm();
-        assert!(
-            max_re < 1e-9 * scale,
-            "CARE returned Ok but A - B gain has an eigenvalue with Re = {max_re:e}"
-        );
-    }
-    // The recomputation through the gain loses about cond(R) * eps: skip it when that is large.
+    assert!(
+        claimed_max_re < 0.0,
+        "CARE returned Ok with claimed closed-loop max Re = {claimed_max_re:e}"
+    );
+    // Both recomputations below go through the gain `R^-1 B'X`, which carries a relative error
+    // of about cond(R) eps: they say nothing for badly conditioned R (the solver certifies the
+    // factored form `A - F F'X` instead), so there only the evidence above is checked.
     let ev = linalg::sym_eigenvalues(r);
     let cond_r = ev.first().copied().unwrap_or(1.0) / ev.last().copied().unwrap_or(1.0);
     if !(cond_r.abs() <= 1e8) {
         return;
+    }
+    let cl = a - b * gain;
+    if let Some(ev) = linalg::closed_loop_eigenvalues(&cl) {
+        let scale = a.norm() + (b * gain).norm();
+        let (max_re, tol) = rightmost_with_tolerance(&ev, scale);
+        assert!(
+            max_re < tol,
+            "CARE returned Ok but A - B gain has an eigenvalue with Re = {max_re:e} (tolerance \
+             {tol:e})"
+        );
     }
     let xa = x * a;
     let quad = gain.transpose() * r * gain;
@@ -440,6 +478,31 @@ fn check_care(a: &Mat, b: &Mat, q: &Mat, r: &Mat, x: &Mat, gain: &Mat, claimed: 
             "CARE returned Ok with claimed residual {claimed:e} but recomputed {rel:e}"
         );
     }
+}
+
+/// The rightmost eigenvalue's real part and how far right of the axis rounding can move it.
+///
+/// A simple eigenvalue of a matrix of size `scale` moves by about `eps scale` (times its
+/// condition number) under rounding; one in a (nearly) defective cluster of `k` eigenvalues by
+/// about `eps^(1/k) scale`. A stabilizing solution whose closed loop has such a cluster near the
+/// axis (an uncontrollable Jordan block at `-1e-12`, say) may legitimately show `Re > 0` here,
+/// whereas a wrong (non-stabilizing) solution mirrors an eigenvalue to `Re ~ |l|`.
+fn rightmost_with_tolerance(ev: &[(f64, f64)], scale: f64) -> (f64, f64) {
+    let Some(&(re, im)) = ev.iter().max_by(|x, y| x.0.total_cmp(&y.0)) else {
+        return (f64::NEG_INFINITY, 0.0);
+    };
+    let radius = 1e-3 * scale;
+    let k = ev
+        .iter()
+        .filter(|&&(r2, i2)| (r2 - re).hypot(i2 - im) <= radius)
+        .count()
+        .max(1);
+    let tol = if k == 1 {
+        1e-9
+    } else {
+        (1e-13f64).powf(1.0 / k as f64) * 10.0
+    };
+    (re, tol * scale)
 }
 
 /// A converged Problem 1 design must be feasible (recomputed excess within lambda), stabilizing
@@ -487,49 +550,109 @@ fn check_dual(
     }
 }
 
-/// Pole placement on `(A, B)` and the observer on `(A, C)`: an `Ok` placement's reported pole
-/// error must bound the distance from each requested pole to the recomputed eigenvalues.
+/// Pole placement on `(A, B)` and the observer on `(A, C)`: what an `Ok` placement promises
+/// ([`adversary::place::Placement`]) is checked, nothing more: `achieved_poles` are the
+/// eigenvalues of the closed loop, and `max_pole_error` bounds the distance of each requested
+/// pole to them. Whether the requested poles *can* be placed accurately is not asserted: a
+/// repeated pole (a Jordan block) or a nearly repeated one is placed only to about
+/// `eps^(1/k)`, which the placement reports in `max_pole_error`; a request it cannot honour at
+/// all must be a typed error, which any `Err` is.
 fn place_checks(x: &SolverInput) {
     if let Ok(pl) = adversary::place::place(&x.a, &x.b, &x.poles) {
-        check_poles(&(&x.a - &x.b * &pl.gain), &x.poles, pl.max_pole_error);
+        assert_eq!(pl.gain.shape(), (x.b.ncols(), x.a.nrows()));
+        check_placement(&(&x.a - &x.b * &pl.gain), &x.poles, &pl);
     }
     if let Ok(pl) = adversary::place::place_observer(&x.a, &x.c, &x.poles) {
-        check_poles(&(&x.a - &pl.gain * &x.c), &x.poles, pl.max_pole_error);
+        assert_eq!(pl.gain.shape(), (x.a.nrows(), x.c.nrows()));
+        check_placement(&(&x.a - &pl.gain * &x.c), &x.poles, &pl);
     }
 }
 
-fn check_poles(cl: &Mat, poles: &[(f64, f64)], reported: f64) {
+fn check_placement(cl: &Mat, poles: &[(f64, f64)], pl: &adversary::place::Placement) {
+    let n = cl.nrows();
     assert!(
-        linalg::is_finite(cl),
+        linalg::is_finite(&pl.gain) && linalg::is_finite(cl),
         "placement returned a non-finite gain"
     );
-    let Some(ev) = linalg::closed_loop_eigenvalues(cl) else {
-        return;
+    let achieved = &pl.achieved_poles;
+    assert_eq!(
+        achieved.len(),
+        n,
+        "placement reports {} poles",
+        achieved.len()
+    );
+    assert!(
+        achieved.iter().all(|p| p.0.is_finite() && p.1.is_finite()),
+        "placement reports non-finite poles {achieved:?}"
+    );
+    let reported = pl.max_pole_error;
+    assert!(
+        reported >= 0.0 && reported.is_finite(),
+        "placement reported pole error {reported:e}"
+    );
+    // max_pole_error is the bottleneck of a one-to-one matching of requested to achieved poles
+    // (relative distance): every requested pole has an achieved one within it and vice versa.
+    let rel = |p: (f64, f64), q: (f64, f64)| {
+        let s = p.0.hypot(p.1);
+        let d = (p.0 - q.0).hypot(p.1 - q.1);
+        if s > 0.0 { d / s } else { d }
     };
-    if !reported.is_finite() || reported > 1e-3 {
-        return;
-    }
-    let scale = cl.norm().max(1.0);
-    for &(re, im) in poles {
-        let size = re.hypot(im).max(1.0);
-        // A repeated pole is placed as a (nearly) defective eigenvalue, whose computed value
-        // moves by about eps^(1/k) ||A - BF||: no tight bound to check there.
-        let multiplicity = poles
+    let slack = reported * (1.0 + 1e-12) + 1e-300;
+    for &p in poles {
+        let d = achieved
             .iter()
-            .filter(|&&(r2, i2)| (r2 - re).hypot(i2 - im) <= 1e-6 * size)
-            .count();
-        if multiplicity > 1 {
-            continue;
-        }
-        let d = ev
-            .iter()
-            .map(|&(a, b)| (a - re).hypot(b - im))
+            .map(|&q| rel(p, q))
             .fold(f64::INFINITY, f64::min);
-        // Eigenvalues of the recomputed closed loop carry rounding of order eps * ||A - BF||
-        // (more for defective ones), on top of what the placement reported.
         assert!(
-            d <= reported * size + 1e-6 * scale,
-            "placement reported pole error {reported:e} but pole ({re}, {im}) is {d:e} away"
+            d <= slack,
+            "placement reported pole error {reported:e} but requested {p:?} is {d:e} from every \
+             achieved pole {achieved:?}"
         );
     }
+    for &q in achieved {
+        let d = poles
+            .iter()
+            .map(|&p| rel(p, q))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            d <= slack,
+            "placement reported pole error {reported:e} but achieved {q:?} is {d:e} from every \
+             requested pole"
+        );
+    }
+    // The achieved poles are eigenvalues of the closed loop, checked by backward error (valid
+    // for defective eigenvalues too, unlike a comparison with another eigenvalue solver): a
+    // computed eigenvalue l of `M` is an exact one of `M + E`, `||E|| ~ eps ||M||`, so
+    // `sigma_min(M - l I) <= ||E||`. Their sum is the trace, also for a Jordan block.
+    let norm = cl.norm();
+    if !(norm.is_finite() && norm > 1e-250 && norm < 1e250) {
+        return;
+    }
+    for &(re, im) in achieved {
+        let shifted = cl.map(|v| nalgebra::Complex::new(v, 0.0))
+            - nalgebra::DMatrix::<nalgebra::Complex<f64>>::identity(n, n)
+                * nalgebra::Complex::new(re, im);
+        let Some(svd) = shifted.try_svd(false, false, f64::EPSILON, 10_000) else {
+            continue;
+        };
+        let smin = svd
+            .singular_values
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        let size = norm + re.hypot(im);
+        assert!(
+            smin <= 1e-9 * size,
+            "placement reports pole ({re}, {im}), but sigma_min(A - BF - pI) = {smin:e} \
+             (||A - BF|| = {norm:e}): not an eigenvalue"
+        );
+    }
+    let sum_re: f64 = achieved.iter().map(|p| p.0).sum();
+    let sum_im: f64 = achieved.iter().map(|p| p.1).sum();
+    let size = norm + achieved.iter().map(|p| p.0.hypot(p.1)).sum::<f64>();
+    assert!(
+        (sum_re - cl.trace()).abs() <= 1e-9 * size && sum_im.abs() <= 1e-9 * size,
+        "placement's achieved poles sum to ({sum_re:e}, {sum_im:e}), trace(A - BF) = {:e}",
+        cl.trace()
+    );
 }

@@ -531,6 +531,13 @@ impl<T: ComplexField<RealField = f64>> NullSolver<T> {
                 sigma: Vec::new(),
             });
         }
+        // A pole near f64::MAX overflows `U_1'(A - l I)`; nalgebra's SVD panics on the NaN that
+        // follows (fuzz regression `place_pole_overflow`).
+        if !nmat.iter().all(|v| v.clone().is_finite()) {
+            return Err(PlaceError::NonFinite {
+                what: "U_1'(A - pole I) (a pole too large for double precision)",
+            });
+        }
         let mut padded = DMatrix::<T>::zeros(n, n);
         padded.view_mut((0, 0), (k, n)).copy_from(&nmat);
         let svd = padded.try_svd(true, true, f64::EPSILON, MAX_SWEEPS).ok_or(

@@ -37,8 +37,14 @@ pub fn spectral_norm(m: &Mat) -> f64 {
     {
         return sv.iter().cloned().fold(0.0, f64::max);
     }
-    let svd = m.clone().svd(false, false);
-    svd.singular_values.iter().cloned().fold(0.0, f64::max)
+    // nalgebra's `svd()` iterates without a cap: capped, with faer as the fallback.
+    let cap = 100 * m.nrows().max(m.ncols()).max(10);
+    match m.clone().try_svd(false, false, f64::EPSILON, cap) {
+        Some(svd) => svd.singular_values.iter().cloned().fold(0.0, f64::max),
+        None => as_faer(m)
+            .singular_values()
+            .map_or(f64::NAN, |sv| sv.iter().cloned().fold(0.0, f64::max)),
+    }
 }
 
 /// `||a - b||_F / max(||b||_F, tiny)`.

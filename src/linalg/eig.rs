@@ -8,26 +8,58 @@ use nalgebra::Complex;
 /// against 2.5 s for `nalgebra`'s unblocked Schur decomposition).
 const FAER_EIG_MIN_N: usize = 64;
 
+/// Iteration cap of nalgebra's QR iterations, per unit of the order (`max_niter = CAP * n`,
+/// at least `CAP * 10`). nalgebra's own `schur()`, `complex_eigenvalues()` and
+/// `symmetric_eigenvalues()` pass `max_niter = 0`, "no limit": its Schur iteration has no
+/// exceptional shifts and cycles for ever on e.g. the 3 x 3 nilpotent lower shift or a 10-cycle
+/// permutation matrix (`tests/hardening.rs`, `eigenvalues_of_matrices_that_stall_qr`).
+const QR_CAP_PER_N: usize = 100;
+
 /// Eigenvalues of the symmetric part of `m`, in descending order.
+///
+/// All NaN when `m` has a NaN or infinite entry (its spectrum is undefined) or, which has not been
+/// seen, when neither nalgebra's capped QR iteration nor faer's converges. Where `(m + m') / 2`
+/// overflows (entries near `f64::MAX`) the symmetric part is formed as `m / 2 + m' / 2`.
 pub fn sym_eigenvalues(m: &Mat) -> Vec<f64> {
     if m.is_empty() {
         return Vec::new();
     }
-    let s = super::symmetrize(m);
-    if s.nrows() >= FAER_EIG_MIN_N
-        && let Ok(mut ev) = super::dense::as_faer(&s).self_adjoint_eigenvalues(faer::Side::Lower)
-    {
-        ev.sort_by(|a, b| b.total_cmp(a));
-        return ev;
+    let n = m.nrows();
+    let mut s = super::symmetrize(m);
+    if !super::is_finite(&s) && super::is_finite(m) {
+        s = m * 0.5 + m.transpose() * 0.5;
     }
-    let mut ev: Vec<f64> = s.symmetric_eigenvalues().iter().cloned().collect();
+    if !super::is_finite(&s) {
+        return vec![f64::NAN; n];
+    }
+    let faer = |s: &Mat| {
+        super::dense::as_faer(s)
+            .self_adjoint_eigenvalues(faer::Side::Lower)
+            .ok()
+    };
+    let nalgebra = |s: &Mat| {
+        s.clone()
+            .try_symmetric_eigen(f64::EPSILON, QR_CAP_PER_N * n.max(10))
+            .map(|e| e.eigenvalues.iter().cloned().collect::<Vec<f64>>())
+    };
+    let ev = if n >= FAER_EIG_MIN_N {
+        faer(&s).or_else(|| nalgebra(&s))
+    } else {
+        nalgebra(&s).or_else(|| faer(&s))
+    };
+    let Some(mut ev) = ev else {
+        return vec![f64::NAN; n];
+    };
     ev.sort_by(|a, b| b.total_cmp(a));
     ev
 }
 
 /// Eigenvalues of a general square matrix as `(re, im)`, sorted by real part, then imaginary part.
 ///
-/// Returns `None` if the QR iteration of the Schur decomposition fails to converge.
+/// Small matrices use nalgebra's real Schur decomposition with a capped number of QR steps; when
+/// that stalls (it has no exceptional shifts: the 3 x 3 nilpotent lower shift never converges),
+/// faer's QR algorithm (LAPACK-style, with exceptional shifts and its own cap) is the fallback;
+/// large ones go the other way round. Returns `None` only if both fail, or for NaN/inf entries.
 pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     if m.is_empty() {
         return Some(Vec::new());
@@ -50,13 +82,16 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
         scaled = m / s;
         &scaled
     };
-    let mut out: Vec<(f64, f64)> = if m.nrows() >= FAER_EIG_MIN_N {
-        faer_eigenvalues(m)?
-    } else {
-        let cap = 100 * m.nrows().max(10);
+    let nalgebra = |m: &Mat| {
+        let cap = QR_CAP_PER_N * m.nrows().max(10);
         let schur = m.clone().try_schur(f64::EPSILON, cap)?;
         let ev = schur.complex_eigenvalues();
-        ev.iter().map(|c: &Complex<f64>| (c.re, c.im)).collect()
+        Some(ev.iter().map(|c: &Complex<f64>| (c.re, c.im)).collect())
+    };
+    let mut out: Vec<(f64, f64)> = if m.nrows() >= FAER_EIG_MIN_N {
+        faer_eigenvalues(m).or_else(|| nalgebra(m))?
+    } else {
+        nalgebra(m).or_else(|| faer_eigenvalues(m))?
     };
     if s != 1.0 {
         for e in &mut out {

@@ -10,6 +10,7 @@ use crate::Mat;
 const FAER_MIN_N: usize = 64;
 
 /// Symmetric PSD square root `M^{1/2}` (eigenvalues below zero, from rounding, are clipped to 0).
+/// All NaN if `m` has a NaN or infinite entry, or if the eigenvalue iteration does not converge.
 pub fn sym_sqrt(m: &Mat) -> Mat {
     if m.is_empty() {
         return m.clone();
@@ -29,7 +30,16 @@ pub fn sym_sqrt(m: &Mat) -> Mat {
         }
         return super::symmetrize(&from_faer((&ud * u.transpose()).as_ref()));
     }
-    let e = s.symmetric_eigen();
+    // nalgebra's `symmetric_eigen()` iterates without a cap; NaN/inf entries have no root.
+    let n = s.nrows();
+    let e = if super::is_finite(&s) {
+        s.try_symmetric_eigen(f64::EPSILON, 100 * n.max(10))
+    } else {
+        None
+    };
+    let Some(e) = e else {
+        return Mat::from_element(n, n, f64::NAN);
+    };
     let d = e.eigenvalues.map(|v| v.max(0.0).sqrt());
     let u = &e.eigenvectors;
     super::symmetrize(&(u * Mat::from_diagonal(&d) * u.transpose()))
