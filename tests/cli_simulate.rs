@@ -514,3 +514,34 @@ fn zero_ticks_are_labelled_zero() {
         .collect();
     assert!(exp_labels.is_empty(), "tick labels {exp_labels:?} near 0");
 }
+
+/// A design stopped at the iteration limit: exit 1, and every file is still written.
+#[test]
+fn compare_reports_unconverged_designs_with_exit_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cmp");
+    let o = advobs()
+        .arg("compare")
+        .arg(example("intuitive.toml"))
+        .args([
+            "--lambda",
+            "0.1",
+            "--max-iterations",
+            "2",
+            "--t-end",
+            "5",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("NOT certified"));
+    for f in ["compare.csv", "compare.json", "compare.md", "compare.png"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let json = json_file(&out.join("compare.json"));
+    assert_eq!(json["status"], "not_certified");
+    assert_eq!(json["runs"].as_array().unwrap().len(), 3);
+    assert_eq!(json["runs"][2]["design"]["status"], "max_iterations");
+}

@@ -46,7 +46,12 @@ pub enum P2Method {
 #[derive(Debug, Clone, clap::Args)]
 #[command(after_long_help = "\
 The three gains share the observer poles, the noise and x(0); defaults as in `advobs simulate \
---help` (observer poles: the file's, else 3 x eig(A + BK*)).")]
+--help` (observer poles: the file's, else 3 x eig(A + BK*)).
+
+Exit codes:
+  0  certified result (both designs converged; every run's checks passed)
+  1  a design did not converge or failed, or a check failed (what could be run is still written)
+  2  bad input (unreadable/invalid problem file, bad flag value, impossible observer poles)")]
 pub struct Args {
     /// Problem file (TOML).
     pub file: PathBuf,
@@ -253,7 +258,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let title = format!(
         "{name}: the adversary's estimation errors and the running cost (λ = {}, observer poles {})",
         plot::tick_label(params.lambda),
-        simulate::pole_list(&setup.poles)
+        simulate::poles_title(&setup)
     );
     let zoom_from = setup.settings.t_end / 4.0;
     let fig = trajectories::figure4(Some(title), &plot_runs, Some(zoom_from));
@@ -315,7 +320,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         for r in &report.runs {
             let d = r.run.design.as_ref().map_or(String::new(), |d| {
                 format!(
-                    ", {} ({} iterations, {:.2} s), excess {} <= lambda",
+                    ", {} ({} solver iterations, {:.2} s), excess {} <= lambda",
                     if d.certified {
                         "converged".to_string()
                     } else {
@@ -405,7 +410,7 @@ fn markdown(
     for r in runs {
         let d = r.design.as_ref().map_or(String::new(), |d| {
             format!(
-                ": status `{:?}`, {} iterations, excess `tr((P − P*)V)` = {}",
+                ": status `{:?}`, {} solver iterations, excess `tr((P − P*)V)` = {}",
                 d.status,
                 d.iterations,
                 trajectories::sig3(d.lq_excess)

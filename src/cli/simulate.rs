@@ -46,7 +46,12 @@ Defaults:
   noise           on every sensor, 5 sinusoids of amplitude 0.01 with frequencies uniform in
                   (0, 1/(2 pi)] cycles per unit time and uniform phases, drawn from the seed
   integrator      exact first-order-hold discretisation (matrix exponential), step
-                  t_end / ceil(t_end / dt)";
+                  t_end / ceil(t_end / dt)
+
+Exit codes:
+  0  certified result (converged; residuals, constraint slack and stability checked)
+  1  a solver did not converge or a check failed (best feasible result printed, with the reason)
+  2  bad input (unreadable/invalid problem file, bad flag value)";
 
 /// Options shared by `advobs simulate` and `advobs compare`: the adversary's observer, the noise,
 /// the horizon and the output.
@@ -448,6 +453,15 @@ pub fn pole_list(poles: &[(f64, f64)]) -> String {
         .join(", ")
 }
 
+/// The observer poles for a figure title: the list, or where they come from when it is long.
+pub fn poles_title(setup: &Setup) -> String {
+    if setup.poles.len() <= 6 {
+        pole_list(&setup.poles)
+    } else {
+        setup.poles_source.clone()
+    }
+}
+
 /// Resolve the observer poles, `x0`, the horizon and the noise (see the `--help` defaults).
 pub fn resolve(problem: &Problem, nominal: &Lqr, opts: &SimOptions) -> Result<Setup, CliError> {
     let n = problem.n();
@@ -466,7 +480,7 @@ pub fn resolve(problem: &Problem, nominal: &Lqr, opts: &SimOptions) -> Result<Se
                 ev.iter()
                     .map(|&(re, im)| (DEFAULT_POLE_FACTOR * re, DEFAULT_POLE_FACTOR * im))
                     .collect(),
-                format!("default: {DEFAULT_POLE_FACTOR} x eig(A + BK*)"),
+                format!("{DEFAULT_POLE_FACTOR} x eig(A + BK*), the default"),
             )
         }
     };
@@ -892,7 +906,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let title = format!(
         "{}: the adversary's estimation errors and the running cost under {label} (observer poles {})",
         problem.name.as_deref().unwrap_or("problem"),
-        pole_list(&setup.poles)
+        poles_title(&setup)
     );
     let fig = trajectories::figure4(
         Some(title),

@@ -12,8 +12,9 @@ use super::plot::{self, Figure, LegendPosition, Panel, Series};
 use crate::adversary::{Summary, Trajectory};
 use std::fmt::Write as _;
 
-/// Largest number of states that get a legend entry each (beyond, the lines are unlabelled).
-pub const MAX_LEGEND_STATES: usize = 10;
+/// Largest number of states that get a legend entry each (beyond, the lines are unlabelled:
+/// the colours of [`plot::PALETTE`] would repeat).
+pub const MAX_LEGEND_STATES: usize = plot::PALETTE.len();
 
 /// Largest number of points drawn per series (longer runs are thinned evenly; the CSV keeps
 /// every sample).
