@@ -75,6 +75,40 @@ fn replay_solver_inputs() {
     assert!(n >= 4, "only {n} inputs found");
 }
 
+/// Replay the local, uncommitted fuzz corpus (`fuzz/corpus/<target>`, grown by `cargo fuzz run`)
+/// through the harness and list every input that fails, instead of stopping at the first as
+/// libFuzzer does. By hand: `cargo test --release --test fuzz_regressions -- --ignored`.
+#[test]
+#[ignore = "needs a local fuzz corpus; minutes"]
+fn replay_local_corpus() {
+    let mut failed = Vec::new();
+    let mut count = 0;
+    for (dir, target) in [
+        ("fuzz/corpus/solvers", harness::solvers as fn(&[u8])),
+        ("fuzz/corpus/problem_file", harness::problem_file),
+    ] {
+        for path in files(dir) {
+            let data = std::fs::read(&path).expect("readable");
+            let (tx, rx) = mpsc::channel();
+            std::thread::spawn(move || {
+                target(&data);
+                let _ = tx.send(());
+            });
+            count += 1;
+            if rx.recv_timeout(Duration::from_secs(60)).is_err() {
+                failed.push(path.display().to_string());
+            }
+        }
+    }
+    eprintln!("replayed {count} corpus inputs");
+    assert!(
+        failed.is_empty(),
+        "{} failing inputs:\n{}",
+        failed.len(),
+        failed.join("\n")
+    );
+}
+
 /// The decoder never reads past the data (it pads with zeros) and fixes the sizes from the
 /// header byte.
 #[test]
@@ -284,4 +318,62 @@ fn place_with_a_pole_near_f64_max_is_an_error() {
     // (A, B) is not controllable relative to ||B|| ~ 1e308: refused before that.
     let r = place::place(&a, &b, &poles);
     assert!(matches!(r, Err(PlaceError::Uncontrollable { .. })), "{r:?}");
+}
+
+/// The harness wrongly demanded a finite `max_pole_error` (`place_subnormal_pole_relative_error`):
+/// placing the pole `5e-324` for `A = -6.875`, `B = [-8, -8, 5e-324]` achieves `-1.8e-15`, and
+/// the documented relative error `|p - q| / |p|` really is beyond `f64::MAX`. An infinite error
+/// is honest evidence (the CLI refuses a placement whose error exceeds its limit); only NaN or a
+/// value the recomputed distances contradict would be a false claim.
+#[test]
+fn place_relative_error_of_a_subnormal_pole_is_infinite() {
+    use advobs::adversary::place;
+    let a = mat(&[&[-6.875]]);
+    let b = mat(&[&[-8.0, -8.0, 5e-324]]);
+    let pl = place::place(&a, &b, &[(5e-324, 0.0)]).expect("controllable");
+    let (re, im) = pl.achieved_poles[0];
+    assert!(re.abs() < 1e-13 && im == 0.0, "{:?}", pl.achieved_poles);
+    assert_eq!(pl.max_pole_error, f64::INFINITY);
+    // The closed loop A - B F has that eigenvalue (1 x 1: it is the matrix).
+    let cl = &a - &b * &pl.gain;
+    assert!((cl[(0, 0)] - re).abs() < 1e-15);
+    // C = 5e-324 (3 x 1) does not observe A relative to ||A||: refused.
+    let c = mat(&[&[5e-324], &[5e-324], &[5e-324]]);
+    let r = place::place_observer(&a, &c, &[(5e-324, 0.0)]);
+    assert!(
+        matches!(r, Err(place::PlaceError::Unobservable { .. })),
+        "{r:?}"
+    );
+}
+
+/// Placing `-2.26e197` and `-8` for `A = [[5e-324, -8], [-8, -8]]`, `B = [0.5; 0.5]` gives a
+/// closed loop with entries ~1e197; the unscaled Schur iteration of its eigenvalues overflowed
+/// and the placement came back `Ok` with poles `(-1.1e197, NaN)` and `max_pole_error = NaN`
+/// (`place_huge_closed_loop_nan_poles`). The eigenvalues are now computed on `M / max|M_ij|`.
+#[test]
+fn place_with_a_huge_pole_reports_finite_poles() {
+    use advobs::adversary::place;
+    let a = mat(&[&[5e-324, -8.0], &[-8.0, -8.0]]);
+    let b = mat(&[&[0.5], &[0.5]]);
+    let poles = [(-2.256706579972963e197, 0.0), (-8.0, 0.0)];
+    let f = place::place(&a, &b, &poles).expect("controllable");
+    let l = place::place_observer(&a, &b.transpose(), &poles).expect("observable");
+    for (pl, cl) in [(&f, &a - &b * &f.gain), (&l, &a - &l.gain * b.transpose())] {
+        let ev = &pl.achieved_poles;
+        assert!(
+            ev.iter().all(|z| z.0.is_finite() && z.1.is_finite()),
+            "{ev:?}"
+        );
+        assert!(!pl.max_pole_error.is_nan());
+        // The huge pole is placed to a relative 1e-12 (the -8 is lost in rounding at 1e197,
+        // which max_pole_error reports); the sum of the poles is the trace of the closed loop.
+        let big = ev.iter().map(|z| z.0).fold(f64::INFINITY, f64::min);
+        assert!((big / poles[0].0 - 1.0).abs() < 1e-12, "{ev:?}");
+        let sum: f64 = ev.iter().map(|z| z.0).sum();
+        assert!((sum - cl.trace()).abs() <= 1e-12 * big.abs(), "{sum:e}");
+        assert!(
+            pl.max_pole_error > 1.0,
+            "the pole -8 is not achieved: {pl:?}"
+        );
+    }
 }

@@ -272,10 +272,15 @@ pub fn decode(data: &[u8]) -> SolverInput {
 /// Run every solver entry point on the decoded input and check the claims of what succeeds.
 pub fn solvers(data: &[u8]) {
     let x = decode(data);
-    if std::env::var_os("ADVOBS_FUZZ_DEBUG").is_some() {
+    if debug() {
         eprintln!("{x:#?}");
     }
     run_solvers(&x);
+}
+
+/// `ADVOBS_FUZZ_DEBUG` is set: print the decoded input and intermediate results.
+fn debug() -> bool {
+    std::env::var_os("ADVOBS_FUZZ_DEBUG").is_some()
 }
 
 /// [`solvers`] on an already decoded input (the regression tests build some inputs by hand).
@@ -558,6 +563,13 @@ fn check_dual(
 /// `eps^(1/k)`, which the placement reports in `max_pole_error`; a request it cannot honour at
 /// all must be a typed error, which any `Err` is.
 fn place_checks(x: &SolverInput) {
+    if debug() {
+        eprintln!("place: {:?}", adversary::place::place(&x.a, &x.b, &x.poles));
+        eprintln!(
+            "place_observer: {:?}",
+            adversary::place::place_observer(&x.a, &x.c, &x.poles)
+        );
+    }
     if let Ok(pl) = adversary::place::place(&x.a, &x.b, &x.poles) {
         assert_eq!(pl.gain.shape(), (x.b.ncols(), x.a.nrows()));
         check_placement(&(&x.a - &x.b * &pl.gain), &x.poles, &pl);
@@ -586,8 +598,9 @@ fn check_placement(cl: &Mat, poles: &[(f64, f64)], pl: &adversary::place::Placem
         "placement reports non-finite poles {achieved:?}"
     );
     let reported = pl.max_pole_error;
+    // +inf is a legitimate value: the relative error to a subnormal requested pole overflows.
     assert!(
-        reported >= 0.0 && reported.is_finite(),
+        reported >= 0.0,
         "placement reported pole error {reported:e}"
     );
     // max_pole_error is the bottleneck of a one-to-one matching of requested to achieved poles

@@ -472,6 +472,26 @@ pub(crate) fn eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     if !m.iter().all(|v| v.is_finite()) {
         return None;
     }
+    // Entries far from 1 overflow inside the QR iteration (the discriminant of a 2 x 2 block at
+    // ~1e165 gives NaN imaginary parts; fuzz regression `place_huge_closed_loop_nan_poles`):
+    // work on m / s, whose eigenvalues are those of m divided by s.
+    let amax = m.amax();
+    let s = if amax > 1e150 || (amax > 0.0 && amax < 1e-150) {
+        amax
+    } else {
+        1.0
+    };
+    let scaled = m / s;
+    let m = &scaled;
+    let finish = |mut out: Vec<(f64, f64)>| {
+        for z in &mut out {
+            *z = (z.0 * s, z.1 * s);
+        }
+        out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+        out.iter()
+            .all(|z| z.0.is_finite() && z.1.is_finite())
+            .then_some(out)
+    };
     let limit = 100 * n + 1000;
     let householder = |v: DVector<f64>| {
         let v = v.normalize();
@@ -489,21 +509,20 @@ pub(crate) fn eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
             let Some(schur) = c.clone().try_schur(eps, limit) else {
                 continue;
             };
-            let mut out: Vec<(f64, f64)> = schur
+            let out: Vec<(f64, f64)> = schur
                 .complex_eigenvalues()
                 .iter()
                 .map(|z| (z.re, z.im))
                 .collect();
-            out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-            return Some(out);
+            if let Some(out) = finish(out) {
+                return Some(out);
+            }
         }
     }
     // Last resort: faer's QR algorithm (LAPACK-style, with exceptional shifts).
     let fm = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
     let ev = fm.eigenvalues().ok()?;
-    let mut out: Vec<(f64, f64)> = ev.iter().map(|z| (z.re, z.im)).collect();
-    out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    Some(out)
+    finish(ev.iter().map(|z| (z.re, z.im)).collect())
 }
 
 /// Min-norm solver and null space of a full-row-rank `(n - r) x n` matrix `N` (generic over
