@@ -9,7 +9,7 @@ use advobs::design::trace_dual::{self, DualSettings};
 use advobs::design::trace_sdp::{self, SdpDesignSettings};
 use advobs::lqr::lqr_for;
 use advobs::model::Problem;
-use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -39,6 +39,9 @@ fn problem1(c: &mut Criterion) {
     group.sample_size(10);
     group.warm_up_time(Duration::from_millis(100));
     group.measurement_time(Duration::from_secs(3));
+    // One solve per sample (10 solves in all) even where one solve takes a minute: linear sampling
+    // would run 55.
+    group.sampling_mode(SamplingMode::Flat);
     for n in [5usize, 10, 20, 40, 50, 200, 500, 1000] {
         if n > max_n() {
             continue;
