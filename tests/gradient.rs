@@ -2,8 +2,9 @@
 //!
 //! Independent checks: central finite differences of `metrics::evaluate` for the gradients, a
 //! brute-force search over the two gain entries of the paper's intuitive example, the paper's
-//! Section V-A value at `lambda = 0.1`, and the random family against `K*` and the Problem 1
-//! optimum (and the CCP of Algorithm 2 when it is available).
+//! Section V-A value at `lambda = 0.1`, the random family against `K*`, the Problem 1 optimum and
+//! Algorithm 2 (the CCP, both gains recomputed by plain Lyapunov solves), and the budgets (time
+//! and iteration limits) reported in the status.
 
 use advobs::Mat;
 use advobs::design::trace_inverse_gradient::{self as grad, GradientSettings};
@@ -368,6 +369,176 @@ fn random_n10() {
 #[test]
 fn random_n20() {
     random_case(20);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Against Algorithm 2 (the CCP) on the committed random files.
+
+/// `T` and the excess of `K` recomputed by plain Lyapunov solves (not through the design or
+/// metrics layers): `M'P + PM + Q + K'RK = 0`, `E = tr(P V) - J*`, and
+/// `M'W + WM + C'C + eps I = 0`, `T = tr(W^-1 V^-1)`. `None` unless `M = A + BK` is Hurwitz.
+fn recompute(p: &Problem, l: &Lqr, k: &Mat, eps: f64) -> Option<(f64, f64)> {
+    use advobs::linalg;
+    let m = &p.a + &p.b * k;
+    // NaN-aware: an uncomputable spectrum (NaN) is not Hurwitz either.
+    if linalg::max_real_eigenvalue(&m).partial_cmp(&0.0) != Some(std::cmp::Ordering::Less) {
+        return None;
+    }
+    let cost = linalg::symmetrize(&(&p.q + k.transpose() * &p.r * k));
+    let pm = linalg::lyap_adjoint(&m, &cost).ok()?;
+    assert!(pm.residual < 1e-10, "P residual {}", pm.residual);
+    let excess = (&pm.x * &p.v).trace() - l.cost;
+    let n = p.n();
+    let ctc = linalg::symmetrize(&(p.c.transpose() * &p.c)) + Mat::identity(n, n) * eps;
+    let w = linalg::lyap_adjoint(&m, &ctc).ok()?;
+    assert!(w.residual < 1e-10, "W residual {}", w.residual);
+    let t = (linalg::inverse(&w.x)? * linalg::inverse(&p.v)?).trace();
+    Some((t, excess))
+}
+
+/// The gradient method's `T` is at least the CCP's (Algorithm 2, whitened split, capped at
+/// `ccp_iterations` subproblems), both feasible by the recomputation above.
+fn gradient_beats_ccp(n: usize, ccp_iterations: usize) {
+    use advobs::design::trace_inverse_ccp::{self as ccp, CcpSettings, Split};
+    let (p, l) = load(&format!("examples/random/rand_n{n}.toml"));
+    let lambda = p.design.lambda.unwrap();
+    let eps = 1e-4;
+    let cs = CcpSettings {
+        epsilon: eps,
+        split: Split::Whitened,
+        p_split: Split::Whitened,
+        relative_delta: Some(1e-3),
+        max_iterations: ccp_iterations,
+        ..Default::default()
+    };
+    let c = ccp::solve(&p, &l, lambda, &cs).expect("CCP");
+    let g = grad::solve(
+        &p,
+        &l,
+        lambda,
+        &GradientSettings {
+            record_history: false,
+            ..settings()
+        },
+    )
+    .expect("gradient");
+    // Absolute slack: the excess is computed as tr(P V) - J*, a difference of O(J*) numbers.
+    let tol = 1e-9 * l.cost;
+    let (t_c, e_c) = recompute(&p, &l, &c.metrics.k, eps).expect("CCP gain stabilizing");
+    let (t_g, e_g) = recompute(&p, &l, &g.metrics.k, eps).expect("gradient gain stabilizing");
+    eprintln!(
+        "n = {n}: CCP T = {t_c:.6e} (E/lambda {:.9}, {:?}, {:.1} s), gradient T = {t_g:.6e} \
+         (E/lambda {:.9}, {:?}, {:.1} s)",
+        e_c / lambda,
+        c.status,
+        c.solver.solve_seconds,
+        e_g / lambda,
+        g.status,
+        g.solver.solve_seconds
+    );
+    assert!(e_c <= lambda + tol, "CCP infeasible: {e_c} > {lambda}");
+    assert!(e_g <= lambda + tol, "gradient infeasible: {e_g} > {lambda}");
+    // The reported T agrees with the recomputation.
+    for (t, r) in [(t_c, &c), (t_g, &g)] {
+        let reported = r.metrics.trace_weps_inv_vinv.unwrap();
+        assert!((t - reported).abs() <= 1e-8 * t, "{t} vs {reported}");
+    }
+    assert!(t_g >= t_c, "gradient T = {t_g} < CCP T = {t_c}");
+}
+
+#[test]
+fn random_n5_gradient_at_least_ccp() {
+    gradient_beats_ccp(5, 30);
+}
+
+#[test]
+fn random_n10_gradient_at_least_ccp() {
+    gradient_beats_ccp(10, 10);
+}
+
+#[test]
+fn random_n20_gradient_at_least_ccp() {
+    gradient_beats_ccp(20, 5);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Budgets: the time limit and the iteration limit are reported, with the best feasible gain.
+
+#[test]
+fn time_limit_returns_the_best_feasible_iterate() {
+    let (p, l) = load("examples/random/rand_n40.toml");
+    let lambda = p.design.lambda.unwrap();
+    let s = GradientSettings {
+        time_limit: Some(std::time::Duration::from_millis(300)),
+        record_history: false,
+        ..settings()
+    };
+    let r = grad::solve(&p, &l, lambda, &s).unwrap();
+    assert_eq!(r.status, Status::TimeLimit, "{:?}", r.notes);
+    assert!(
+        r.notes.iter().any(|n| n.contains("time limit")),
+        "{:?}",
+        r.notes
+    );
+    let (t, e) = recompute(&p, &l, &r.metrics.k, 1e-4).expect("stabilizing");
+    let (t_star, _) = recompute(&p, &l, &l.k, 1e-4).unwrap();
+    assert!(e <= lambda + 1e-9 * l.cost, "infeasible: {e} > {lambda}");
+    assert!(t > t_star, "T = {t} vs T(K*) = {t_star}");
+}
+
+#[test]
+fn iteration_limit_is_reported() {
+    let (p, l) = load("examples/random/rand_n20.toml");
+    let lambda = p.design.lambda.unwrap();
+    let s = GradientSettings {
+        max_iterations: 20,
+        ..settings()
+    };
+    let r = grad::solve(&p, &l, lambda, &s).unwrap();
+    assert_eq!(r.status, Status::MaxIterations, "{:?}", r.notes);
+    // Two starts (K* and the Problem 1 optimum), at most 20 iterations each.
+    assert!(r.solver.iterations <= 40, "{}", r.solver.iterations);
+    let t = check_result(&p, &l, &r, lambda);
+    assert!(t > t_and_excess(&p, &l, &l.k, 1e-4).unwrap().0);
+}
+
+/// `advobs design --method gradient --time-limit SECONDS`: status `time_limit` in the JSON and
+/// exit code 1 (not certified); a non-positive limit is an input error (exit code 2).
+#[test]
+fn cli_time_limit() {
+    let run = |limit: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_advobs"))
+            .args([
+                "design",
+                "examples/random/rand_n40.toml",
+                "--objective",
+                "trace-inverse",
+                "--method",
+                "gradient",
+                &format!("--time-limit={limit}"),
+                "--json",
+            ])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap()
+    };
+    let out = run("0.3");
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["method"], "gradient");
+    assert_eq!(v["status"], "time_limit");
+    assert!(v["constraint_slack"].as_f64().unwrap() >= 0.0);
+    for bad in ["0", "-1", "nan"] {
+        let out = run(bad);
+        assert_eq!(out.status.code(), Some(2), "--time-limit {bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--time-limit must be a positive"), "{err}");
+    }
 }
 
 /// The benchmark's table (`T` and seconds at n = 5..100) in the test profile:

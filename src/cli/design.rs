@@ -36,6 +36,10 @@ pub struct Args {
     /// Iteration limit of the iterative methods.
     #[arg(long)]
     pub max_iterations: Option<usize>,
+    /// Wall-clock limit in seconds (gradient method; status `time_limit` when it cuts the run
+    /// short, with the best feasible gain found).
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
     /// Convex-concave split of Algorithm 2 (`--method ccp`): `whitened` (default; the paper's
     /// split written in Y_j^{-1/2} Y Y_j^{-1/2}, converges in tens of iterations), `scaled`, or
     /// `paper` (Lemma 4 exactly as printed; can creep for hundreds of iterations).
@@ -113,6 +117,18 @@ pub fn solve(
     method: Option<Method>,
     p: Params,
 ) -> Result<DesignResult, CliError> {
+    solve_with_time_limit(problem, nominal, objective, method, p, None)
+}
+
+/// [`solve`] with a wall-clock limit for the gradient method (`--time-limit`).
+pub fn solve_with_time_limit(
+    problem: &Problem,
+    nominal: &crate::lqr::Lqr,
+    objective: Objective,
+    method: Option<Method>,
+    p: Params,
+    time_limit: Option<std::time::Duration>,
+) -> Result<DesignResult, CliError> {
     let method = method.unwrap_or(match objective {
         Objective::Trace => Method::Dual,
         Objective::TraceInverse => Method::Ccp,
@@ -165,6 +181,7 @@ pub fn solve(
             let s = design::trace_inverse_gradient::GradientSettings {
                 epsilon: p.epsilon,
                 max_iterations: p.max_iterations.unwrap_or(d.max_iterations),
+                time_limit,
                 ..d
             };
             design::trace_inverse_gradient::solve(problem, nominal, p.lambda, &s)
@@ -218,7 +235,24 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let nominal = crate::lqr::lqr_for(&problem)
         .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
     let p = params(&args, &problem, nominal.cost)?;
-    let r = solve(&problem, &nominal, args.objective, args.method, p)?;
+    let time_limit = match args.time_limit {
+        Some(s) => {
+            let s = positive_param("time-limit", Some(s), None, None)?;
+            Some(
+                std::time::Duration::try_from_secs_f64(s)
+                    .map_err(|e| CliError::Input(format!("--time-limit {s}: {e}")))?,
+            )
+        }
+        None => None,
+    };
+    let r = solve_with_time_limit(
+        &problem,
+        &nominal,
+        args.objective,
+        args.method,
+        p,
+        time_limit,
+    )?;
     let ok = certified(&r);
     let json = to_json(&r)?;
     if let Some(path) = &args.out {

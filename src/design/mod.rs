@@ -49,6 +49,11 @@ pub enum Status {
     Converged,
     /// Hit the iteration limit; the best feasible iterate is returned.
     MaxIterations,
+    /// Hit the wall-clock limit; the best feasible iterate is returned.
+    TimeLimit,
+    /// Progress in the objective fell below the tolerance before the optimality measure did; the
+    /// best feasible iterate is returned (a local improvement, not a certified optimum).
+    Stalled,
     /// The conic solver failed after progress was made; the best feasible iterate is returned.
     SolverFailedAfterProgress,
     /// The performance constraint cannot become active (lambda exceeds the reachable excess);

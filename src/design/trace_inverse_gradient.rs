@@ -11,23 +11,36 @@
 //! phi_mu(K) = -ln T(K) - mu ln(g(K) / lambda),      mu = mu_0, mu_0 / 10, ..., mu_final,
 //! ```
 //!
-//! minimised for each `mu` from the previous minimiser (starting points: `K*`, the Problem 1
-//! optimum pulled slightly inside, and optional warm starts such as the CCP's result; the best
-//! feasible result is returned). A final 1-D search along `grad ln T` puts the excess on `lambda`
-//! to within [`BOUNDARY_TOLERANCE`] (relative) when the constraint is active.
+//! minimised for each `mu` from the previous minimiser. Starting points: `K*`, the Problem 1
+//! optimum pulled slightly inside, and optional warm starts such as the CCP's result; they run
+//! in parallel ([`GradientSettings::parallel_starts`]) and the best feasible result is returned.
+//! A final 1-D search along `grad ln T` puts the excess on `lambda` to within
+//! [`BOUNDARY_TOLERANCE`] (relative) when the constraint is active.
 //!
-//! **Inner solver.** For small gains ([`InnerSolver::Auto`]) a trust-region Newton–CG method
-//! (Steihaug–Toint) with exact
-//! Hessian products ([`InnerSolver::TrustRegionNewton`]): `-ln T` has many directions of negative
-//! curvature (at an L-BFGS end point on `rand_n20`, about 40% of the Hessian's eigenvalues are
-//! negative, the rest span 1e-8..1e4), which a quasi-Newton method cannot follow and on which
-//! L-BFGS with a weak-Wolfe line search ([`InnerSolver::Lbfgs`]) crawls; for larger gains
-//! L-BFGS is used anyway, since each CG step costs four Lyapunov solves.
-//! The trust region is measured in the excess metric `tr(Z* dK' R dK)` of Lemma 1 plus the
-//! constraint normal scaled by the slack (see `TrNorm`), which is also the CG preconditioner.
+//! **Inner solver** ([`InnerSolver::Auto`]). For gains with at most [`NEWTON_MAX_ENTRIES`]
+//! entries a trust-region Newton–CG method (Steihaug–Toint) with exact Hessian products
+//! ([`InnerSolver::TrustRegionNewton`]): `-ln T` has many directions of negative curvature (at an
+//! L-BFGS end point on `rand_n20`, about 40% of the Hessian's eigenvalues are negative, the rest
+//! span 1e-8..1e4), which only Newton–CG follows. The trust region is measured in the excess
+//! metric `tr(Z* dK' R dK)` of Lemma 1 plus the constraint normal scaled by the slack (see
+//! `TrNorm`), which is also the CG preconditioner. Above, where each CG step's four Lyapunov
+//! solves do not pay off (~15x slower than L-BFGS on `rand_n20` for the same `T`), a
+//! primal-dual L-BFGS ([`InnerSolver::Lbfgs`], memory [`GradientSettings::memory`], preconditioned
+//! by the excess metric): the quasi-Newton matrix models the Lagrangian `-ln T + (mu / g) E`,
+//! the barrier's rank-one term `(mu / g^2) grad E grad E'` is added exactly (Sherman–Morrison),
+//! and a weak-Wolfe line search keeps every trial stabilizing and strictly feasible. Once the
+//! constraint is nearly active at `mu <= boundary_switch_mu`, the run continues by an active-set
+//! phase on the boundary (steps in the tangent space of `E = lambda`, restored into the band
+//! [`ACTIVE_BAND`] by a secant iteration), because straight barrier steps along the curved
+//! boundary stay short (on `rand_n40`, 3.5 evaluations per iteration at `mu <= 1e-5` against
+//! 1.7 with the boundary phase, and a higher `T` after 5000 iterations).
 //!
-//! **Gradients** (two Lyapunov solves besides the two that evaluate `T` and `E`; one
-//! factorisation of `M` and one of `M'` per point, [`LyapunovSolver`]):
+//! **Cost per iteration.** One evaluation of a gain is one real Schur form of `M`, shared by the
+//! solves with `M` and with `M'` ([`LyapunovSolver::pair`]), and two Lyapunov solves (`W_eps`,
+//! `P~`); an accepted iterate adds two solves for the gradients. About 1.2 to 1.8 evaluations
+//! per iteration on the random family.
+//!
+//! **Gradients** (two Lyapunov solves besides the two that evaluate `T` and `E`):
 //! with `G = W_eps^-1 V^-1 W_eps^-1` and `L` solving `M L + L M' + G = 0`,
 //! `grad_K T = -2 B' W_eps L`; with `S` solving `M S + S M' + V = 0`,
 //! `grad_K J_s = 2 (R K + B'P) S = 2 (R K~ + B'P~) S` (`K~ = K - K*`, `P~ = P - P*`; the second
@@ -43,17 +56,23 @@
 //! **Why a hand-written optimiser.** `argmin`'s solvers assume a cost that is finite everywhere;
 //! here most of the space is infeasible (non-Hurwitz or over-budget gains, where the barrier is
 //! `+inf`), the trust-region norm changes with the slack at every iterate, the barrier weight
-//! changes between stages, and the stopping rule is the barrier-free KKT measure of Problem 2.
-//! Steihaug–Toint CG and a two-loop L-BFGS are short and keep all of that explicit.
+//! changes between stages, the boundary phase restores feasibility inside the line search, and
+//! the stopping rule is the barrier-free KKT measure of Problem 2. Steihaug–Toint CG and a
+//! two-loop L-BFGS are short and keep all of that explicit.
 //!
 //! **Stopping.** With `nu = max(0, <grad ln T, grad E> / ||grad E||^2)` when the constraint is
 //! (nearly) active and `nu = 0` otherwise, the KKT stationarity measure of Problem 2 is
 //! `||grad ln T - nu grad E||_F * max(||K||_F, ||K*||_F)` (the first-order change of `ln T`
-//! along the constraint for a relative change of `K` of one). The run is [`Status::Converged`]
-//! when that measure is below the tolerance at the end, or when `ln T` has stalled (relative
-//! change below [`GradientSettings::stall_tolerance`] over
-//! [`GradientSettings::stall_iterations`] iterations) in the last barrier stage;
-//! [`Status::MaxIterations`] otherwise.
+//! along the constraint for a relative change of `K` of one). A start ends when its last barrier
+//! stage (or the boundary phase) stalls (relative change below
+//! [`GradientSettings::stall_tolerance`] over [`GradientSettings::stall_iterations`]
+//! iterations), when `T` grew by less than [`GradientSettings::progress_tolerance`] over
+//! [`GradientSettings::progress_window`] iterations (L-BFGS; `T` crawls for thousands of
+//! iterations on these ill-conditioned problems), or at [`GradientSettings::max_iterations`] or
+//! [`GradientSettings::time_limit`]. The result is [`Status::Converged`] when the KKT measure is
+//! below the tolerance, or below 1000x the tolerance after a stall of the last stage; otherwise
+//! [`Status::TimeLimit`] or [`Status::MaxIterations`] if a start was cut short by its budget, and
+//! [`Status::Stalled`] if not. In every case the best feasible gain found is returned.
 
 use super::{
     DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status,
@@ -66,7 +85,8 @@ use crate::metrics;
 use crate::model::Problem;
 use std::collections::VecDeque;
 use std::sync::Arc;
-use std::time::Instant;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 /// Relative distance `(lambda - E) / lambda` to which the final boundary search drives an active
 /// constraint (the result stays feasible: `0 <= lambda - E <= BOUNDARY_TOLERANCE * lambda`).
@@ -80,14 +100,21 @@ const MU_FLOOR: f64 = 1e-20;
 pub enum InnerSolver {
     /// [`InnerSolver::TrustRegionNewton`] when `K` has at most [`NEWTON_MAX_ENTRIES`] entries,
     /// [`InnerSolver::Lbfgs`] above (each CG step costs four Lyapunov solves, which does not pay
-    /// off for large gains: on `rand_n20` Newton–CG takes ~6x longer than L-BFGS for the same `T`).
+    /// off for large gains: on `rand_n20` Newton–CG takes ~15x longer than L-BFGS for the same
+    /// `T`).
     Auto,
     /// Trust-region Newton–CG (Steihaug–Toint) with exact Hessian products: follows negative
     /// curvature, which `-ln T` has plenty of.
     TrustRegionNewton,
-    /// L-BFGS with a weak-Wolfe line search (cheaper steps, no negative curvature).
+    /// Primal-dual L-BFGS with a weak-Wolfe line search, then the active-set boundary phase
+    /// (cheaper steps, no negative curvature).
     Lbfgs,
 }
+
+/// Relative width of the band `[lambda (1 - ACTIVE_BAND), lambda)` in which the boundary
+/// phase treats the constraint as active (the final boundary search tightens it to
+/// [`BOUNDARY_TOLERANCE`]).
+pub const ACTIVE_BAND: f64 = 1e-7;
 
 /// Largest number of gain entries for which [`InnerSolver::Auto`] picks Newton–CG.
 pub const NEWTON_MAX_ENTRIES: usize = 64;
@@ -97,8 +124,28 @@ pub const NEWTON_MAX_ENTRIES: usize = 64;
 pub struct GradientSettings {
     /// Regularisation `eps` of `W_eps` (Problem 2).
     pub epsilon: f64,
-    /// Maximum quasi-Newton iterations, summed over all barrier stages and starting points.
+    /// Maximum quasi-Newton iterations per starting point (summed over its barrier stages);
+    /// [`DesignResult`]'s `solver.iterations` is the total over all starts.
     pub max_iterations: usize,
+    /// Wall-clock budget of the whole solve (checked before every iteration of every start; the
+    /// Problem 1 start's dual search, the final boundary search and the re-evaluation of the
+    /// result come on top). When it cuts a start short the status is [`Status::TimeLimit`]
+    /// (unless the best result is certified anyway) and the best feasible iterate is returned.
+    pub time_limit: Option<Duration>,
+    /// Run the starting points in parallel (rayon). Each start is deterministic, so the result
+    /// is the same as sequentially unless the time limit intervenes.
+    pub parallel_starts: bool,
+    /// Progress rule (L-BFGS): a start stops when the best `T` has grown by less than this
+    /// factor (relative, `ln T` difference) over the last
+    /// [`GradientSettings::progress_window`] iterations, in the boundary phase or with the
+    /// barrier weight below 1% of it (the barrier then holds back much less than this fraction
+    /// of `T`).
+    pub progress_tolerance: f64,
+    /// Window (iterations) of the progress rule.
+    pub progress_window: usize,
+    /// L-BFGS: once a barrier stage with `mu` at or below this ends with the constraint active,
+    /// continue on the boundary by the active-set phase (`None`: barrier stages to the end).
+    pub boundary_switch_mu: Option<f64>,
     /// Tolerance on the barrier-free KKT stationarity measure (see the module docs).
     pub tolerance: f64,
     /// Extra starting gains (e.g. the CCP's result, paper convention `u = K x`); infeasible ones
@@ -136,11 +183,16 @@ impl Default for GradientSettings {
         Self {
             epsilon: 1e-4,
             max_iterations: 5000,
+            time_limit: None,
+            parallel_starts: true,
+            progress_tolerance: 1e-3,
+            progress_window: 100,
+            boundary_switch_mu: Some(1e-3),
             tolerance: 1e-6,
             warm_starts: Vec::new(),
             start_from_problem1: true,
-            memory: 20,
-            mu_initial: 1.0,
+            memory: 100,
+            mu_initial: 0.1,
             mu_final: 1e-9,
             mu_decrease: 0.1,
             stage_iterations: 500,
@@ -193,6 +245,7 @@ pub fn gradients(
 /// The fixed data of one run.
 struct Context<'a> {
     problem: &'a Problem,
+    nominal: &'a Lqr,
     k_star: &'a Mat,
     v_inv: Mat,
     ctc_eps: Mat,
@@ -200,6 +253,8 @@ struct Context<'a> {
     lambda: f64,
     /// `(R, Z*, R^-1, Z*^-1)` of the metric `tr(Z* dK' R dK)` (Lemma 1), when preconditioning.
     metric: Option<(Mat, Mat, Mat, Mat)>,
+    /// Number of gains evaluated (each one real Schur form and two Lyapunov solves).
+    evaluations: AtomicUsize,
 }
 
 /// An evaluated, stabilizing gain.
@@ -214,14 +269,14 @@ struct Point {
     excess: f64,
     /// Factorised `X -> M'X + XM`.
     adj: Arc<LyapunovSolver>,
+    /// Factorised `X -> M X + X M'` (the same Schur form, [`LyapunovSolver::pair`]).
+    fwd: Arc<LyapunovSolver>,
 }
 
 /// A point with its gradients (an accepted iterate) and what Hessian products need.
 #[derive(Debug, Clone)]
 struct Iterate {
     p: Point,
-    /// Factorised `X -> M X + X M'`.
-    fwd: Arc<LyapunovSolver>,
     /// `L`: `M L + L M' + W^-1 V^-1 W^-1 = 0`.
     l: Mat,
     /// `S`: `M S + S M' + V = 0`.
@@ -283,12 +338,14 @@ impl<'a> Context<'a> {
         let ctc_eps = &ctc + Mat::identity(n, n) * epsilon;
         Ok(Self {
             problem,
+            nominal,
             k_star: &nominal.k,
             v_inv,
             ctc_eps,
             ctc,
             lambda,
             metric: None,
+            evaluations: AtomicUsize::new(0),
         })
     }
 
@@ -322,12 +379,13 @@ impl<'a> Context<'a> {
 
     /// Evaluate `T` and `E` at `k`; `None` when `A + BK` is not Hurwitz (or a solve fails).
     fn point(&self, k: Mat) -> Option<Point> {
+        self.evaluations.fetch_add(1, Ordering::Relaxed);
         let pr = self.problem;
         if !linalg::is_finite(&k) {
             return None;
         }
         let m = &pr.a + &pr.b * &k;
-        let adj = LyapunovSolver::adjoint(&m).ok()?;
+        let (fwd, adj) = LyapunovSolver::pair(&m).ok()?;
         if !adj.is_hurwitz() {
             return None;
         }
@@ -353,13 +411,14 @@ impl<'a> Context<'a> {
             pt,
             excess,
             adj: Arc::new(adj),
+            fwd: Arc::new(fwd),
         })
     }
 
-    /// The gradients at an evaluated point (two more Lyapunov solves, one factorisation).
+    /// The gradients at an evaluated point (two more Lyapunov solves, no new factorisation).
     fn iterate(&self, p: Point) -> Result<Iterate, LinalgError> {
         let pr = self.problem;
-        let fwd = LyapunovSolver::new(&p.m)?;
+        let fwd = Arc::clone(&p.fwd);
         let g = linalg::symmetrize(&(&p.winv * &self.v_inv * &p.winv));
         let l = fwd.solve(&g)?.x;
         let bt = pr.b.transpose();
@@ -370,7 +429,6 @@ impl<'a> Context<'a> {
         let glt = &gt / p.t;
         Ok(Iterate {
             p,
-            fwd: Arc::new(fwd),
             l,
             s,
             gt,
@@ -398,7 +456,7 @@ impl<'a> Context<'a> {
         let dg = &h + h.transpose();
         // dL: M dL + dL M' + BD L + L (BD)' + dG = 0.
         let bdl = &bd * &it.l;
-        let dl = it
+        let dl = p
             .fwd
             .solve(&linalg::symmetrize(&(&bdl + bdl.transpose() + dg)))?
             .x;
@@ -420,7 +478,7 @@ impl<'a> Context<'a> {
                 .x;
             // dS: M dS + dS M' + BD S + S (BD)' = 0.
             let bds = &bd * &it.s;
-            let ds = it
+            let ds = p
                 .fwd
                 .solve(&linalg::symmetrize(&(&bds + bds.transpose())))?
                 .x;
@@ -524,44 +582,107 @@ impl Lbfgs {
         }
         self.pairs.push_back((s, y, 1.0 / sy));
     }
-    /// `-H grad`, with the initial matrix `H0 = gamma * precondition` scaled by the newest pair.
-    fn direction(&self, grad: &Mat, precondition: impl Fn(&Mat) -> Mat) -> Mat {
-        let mut q = grad.clone();
+    /// `H v`, with the initial matrix `H0 = gamma * precondition` scaled by the newest pair.
+    fn apply(&self, v: &Mat, precondition: impl Fn(&Mat) -> Mat) -> Mat {
+        let [hv] = self.apply_many([v], precondition);
+        hv
+    }
+
+    /// `H v` for several vectors in one pass over the stored pairs (the pairs are the memory
+    /// traffic: 2 x memory x the gain size).
+    fn apply_many<const N: usize>(
+        &self,
+        vs: [&Mat; N],
+        precondition: impl Fn(&Mat) -> Mat,
+    ) -> [Mat; N] {
+        let mut q: [Mat; N] = vs.map(|v| v.clone());
         let mut alphas = Vec::with_capacity(self.pairs.len());
         for (s, y, rho) in self.pairs.iter().rev() {
-            let a = rho * s.dot(&q);
-            q -= y * a;
+            let a: [f64; N] = std::array::from_fn(|i| rho * s.dot(&q[i]));
+            for (qi, ai) in q.iter_mut().zip(a) {
+                axpy(-ai, y, qi);
+            }
             alphas.push(a);
         }
-        let mut r = precondition(&q);
-        if let Some((s, y, _)) = self.pairs.back() {
+        let gamma = self.pairs.back().map_or(1.0, |(s, y, _)| {
             let py = precondition(y);
-            r *= s.dot(y) / y.dot(&py);
-        }
-        let mut q = r;
+            s.dot(y) / y.dot(&py)
+        });
+        let mut r: [Mat; N] = q.map(|qi| precondition(&qi) * gamma);
         for ((s, y, rho), a) in self.pairs.iter().zip(alphas.into_iter().rev()) {
-            let b = rho * y.dot(&q);
-            q += s * (a - b);
+            for (ri, ai) in r.iter_mut().zip(a) {
+                let b = rho * y.dot(ri);
+                axpy(ai - b, s, ri);
+            }
         }
-        -q
+        r
     }
 }
 
-/// Bookkeeping shared by all starts.
+/// `y += alpha x` in place (same shapes).
+fn axpy(alpha: f64, x: &Mat, y: &mut Mat) {
+    for (yi, xi) in y.as_mut_slice().iter_mut().zip(x.as_slice()) {
+        *yi += alpha * xi;
+    }
+}
+
+/// Bookkeeping of one start (starts may run in parallel, each with its own `Run`).
 struct Run<'a> {
     ctx: &'a Context<'a>,
     settings: &'a GradientSettings,
+    /// Start of the whole solve (history times and the time limit are measured from it).
     start: Instant,
+    /// `start + time_limit`.
+    deadline: Option<Instant>,
     iterations: usize,
     history: Vec<IterationRecord>,
     notes: Vec<String>,
 }
 
+/// Why one start stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    /// The barrier path was followed to its last stage, which converged by its own rule.
+    Converged,
+    /// The last barrier stage ended at [`GradientSettings::stage_iterations`].
+    StageCap,
+    /// The relative gain of `T` over [`GradientSettings::progress_window`] iterations fell
+    /// below [`GradientSettings::progress_tolerance`] with the barrier weight already below it.
+    Progress,
+    /// [`GradientSettings::max_iterations`].
+    MaxIterations,
+    /// [`GradientSettings::time_limit`].
+    TimeLimit,
+}
+
+impl Stop {
+    fn describe(self) -> &'static str {
+        match self {
+            Stop::Converged => "last barrier stage converged",
+            Stop::StageCap => "last barrier stage at its iteration cap",
+            Stop::Progress => "T stopped improving",
+            Stop::MaxIterations => "iteration limit",
+            Stop::TimeLimit => "time limit",
+        }
+    }
+}
+
 /// How one start ended.
 struct StartOutcome {
     best: Iterate,
-    stalled: bool,
-    budget_hit: bool,
+    stop: Stop,
+}
+
+/// How a barrier stage ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum StageEnd {
+    /// Converged to the stage's accuracy (barrier-function decrease below `mu`, or a
+    /// stationary point, or no descent at working precision).
+    Converged,
+    /// [`GradientSettings::stage_iterations`].
+    Cap,
+    /// The start is over (budget, time, or progress rule).
+    Stop(Stop),
 }
 
 impl Run<'_> {
@@ -590,6 +711,17 @@ impl Run<'_> {
             feasible: p.excess <= self.ctx.lambda,
             seconds: self.start.elapsed().as_secs_f64(),
         });
+    }
+
+    /// The iteration or time budget, checked before every iteration.
+    fn out_of_budget(&self) -> Option<Stop> {
+        if self.iterations >= self.settings.max_iterations {
+            Some(Stop::MaxIterations)
+        } else if self.deadline.is_some_and(|d| Instant::now() >= d) {
+            Some(Stop::TimeLimit)
+        } else {
+            None
+        }
     }
 
     /// Weak-Wolfe line search (bisection / expansion, Lewis & Overton) along `d` from `x` for
@@ -654,102 +786,397 @@ impl Run<'_> {
         Ok(armijo_ok.map(|it| (it, false)))
     }
 
-    /// Run the barrier stages from one strictly feasible start (L-BFGS inner solver).
+    /// Run the barrier stages from one strictly feasible start (primal-dual L-BFGS).
+    ///
+    /// The quasi-Newton matrix models the Hessian of the Lagrangian `-ln T + nu E`
+    /// (`nu = mu / g`, pairs `y = grad_ell(K+) - grad_ell(K)` at the new multiplier); the
+    /// barrier's stiff rank-one term `(mu / g^2) grad E grad E'` is added exactly, by
+    /// Sherman–Morrison on the two-loop recursion. So a step toward the boundary is scaled by the
+    /// slack however small it gets, and L-BFGS only has to learn the curvature of `ln T` and `E`.
+    /// A stage ends when the barrier function stalls ([`GradientSettings::stall_tolerance`]) or
+    /// after [`GradientSettings::stage_iterations`]; then `mu` drops by
+    /// [`GradientSettings::mu_decrease`]. (Ending stages as soon as the decrease per iteration is
+    /// small against `mu` was tried and is worse: with `mu` small early the iterates hug the
+    /// curved boundary, where quasi-Newton steps stay short.)
     fn optimise_lbfgs(&mut self, x0: Iterate) -> Result<StartOutcome, DesignError> {
         let s = self.settings;
         let lambda = self.ctx.lambda;
         let mut x = x0;
-        // First barrier weight: the barrier's pull matches the objective's, mu ||grad E|| / g =
-        // ||grad ln T|| (mu_initial at K*, where grad E = 0).
-        let ge_norm = x.ge.norm();
-        let mut mu = if ge_norm > 0.0 {
-            (x.glt.norm() * x.slack(lambda) / ge_norm).clamp(s.mu_final, s.mu_initial)
-        } else {
-            s.mu_initial
-        };
+        let mut mu = self.initial_mu(&x);
         let mut lbfgs = Lbfgs::new(s.memory);
         let mut best = x.clone();
-        let stalled_final;
-        loop {
-            let mut stall = 0usize;
+        // ln T of the best iterate after each iteration (the progress rule's window).
+        let mut best_ln_t: VecDeque<f64> = VecDeque::with_capacity(s.progress_window + 1);
+        best_ln_t.push_back(best.ln_t());
+        let stop = loop {
             let mut stage_it = 0usize;
-            let mut stage_done = false;
-            while !stage_done {
-                if self.iterations >= s.max_iterations {
-                    return Ok(StartOutcome {
-                        best,
-                        stalled: false,
-                        budget_hit: true,
-                    });
+            let mut stall = 0usize;
+            let end = loop {
+                if let Some(stop) = self.out_of_budget() {
+                    break StageEnd::Stop(stop);
                 }
                 let gphi = x.grad_phi(mu, lambda);
                 let scale = self.ctx.scale(&x.p.k);
                 if gphi.norm() * scale <= 0.1 * s.tolerance {
-                    stall = s.stall_iterations;
-                    break;
+                    break StageEnd::Converged;
                 }
-                let mut d = lbfgs.direction(&gphi, |q| self.ctx.precondition(q));
+                let g = x.slack(lambda);
+                let sigma = if mu > 0.0 && g.is_finite() && g > 0.0 {
+                    mu / (g * g)
+                } else {
+                    0.0
+                };
+                let mut d = self.pd_direction(&lbfgs, &x, &gphi, sigma);
                 if !(d.dot(&gphi) < 0.0) {
                     lbfgs.clear();
-                    d = lbfgs.direction(&gphi, |q| self.ctx.precondition(q));
+                    d = self.pd_direction(&lbfgs, &x, &gphi, sigma);
                 }
+                let first_step = |d: &Mat| (1e-2 * scale / d.norm()).min(1.0);
                 let alpha0 = if lbfgs.is_empty() {
-                    (1e-2 * scale / d.norm()).min(1.0)
+                    first_step(&d)
                 } else {
                     1.0
                 };
                 let mut found = self.line_search(&x, &d, mu, alpha0)?;
                 if found.is_none() && !lbfgs.is_empty() {
                     lbfgs.clear();
-                    d = lbfgs.direction(&gphi, |q| self.ctx.precondition(q));
-                    found = self.line_search(&x, &d, mu, (1e-2 * scale / d.norm()).min(1.0))?;
+                    d = self.pd_direction(&lbfgs, &x, &gphi, sigma);
+                    found = self.line_search(&x, &d, mu, first_step(&d))?;
                 }
                 let Some((new, _wolfe)) = found else {
                     // No descent possible at working precision: the stage is done.
-                    stall = s.stall_iterations;
-                    break;
+                    break StageEnd::Converged;
                 };
                 self.iterations += 1;
                 stage_it += 1;
-                let lt_change = (new.ln_t() - x.ln_t()).abs() / x.ln_t().abs().max(1.0);
+                let nu_new = {
+                    let gn = new.slack(lambda);
+                    if mu > 0.0 && gn.is_finite() {
+                        mu / gn
+                    } else {
+                        0.0
+                    }
+                };
+                let y = (&new.ge - &x.ge) * nu_new - (&new.glt - &x.glt);
+                lbfgs.push(&new.p.k - &x.p.k, y);
                 let f_old = x.phi(mu, lambda);
-                let f_change = (f_old - new.phi(mu, lambda)).abs() / f_old.abs().max(1.0);
-                lbfgs.push(&new.p.k - &x.p.k, new.grad_phi(mu, lambda) - gphi);
+                let f_new = new.phi(mu, lambda);
                 self.record(&new.p);
                 x = new;
                 if x.p.t > best.p.t {
                     best = x.clone();
                 }
-                if lt_change.max(f_change) < s.stall_tolerance {
+                if (f_old - f_new).abs() < s.stall_tolerance * f_old.abs().max(1.0) {
                     stall += 1;
                 } else {
                     stall = 0;
                 }
-                stage_done = stall >= s.stall_iterations || stage_it >= s.stage_iterations;
+                best_ln_t.push_back(best.ln_t());
+                if best_ln_t.len() > s.progress_window + 1 {
+                    best_ln_t.pop_front();
+                }
+                // Progress rule: T gained less than progress_tolerance (relative) over the window,
+                // and the barrier holds back much less than that (otherwise the stage goes on to
+                // its end and the boundary phase or the next stage takes over).
+                if best_ln_t.len() > s.progress_window
+                    && mu <= 0.01 * s.progress_tolerance
+                    && best_ln_t.back().copied().unwrap_or(0.0)
+                        - best_ln_t.front().copied().unwrap_or(0.0)
+                        < s.progress_tolerance
+                {
+                    break StageEnd::Stop(Stop::Progress);
+                }
+                if stall >= s.stall_iterations {
+                    break StageEnd::Converged;
+                }
+                if stage_it >= s.stage_iterations {
+                    break StageEnd::Cap;
+                }
+            };
+            if let StageEnd::Stop(stop) = end {
+                break stop;
             }
             let (nu, _) = self.ctx.kkt(&x);
+            // Switch when the objective pushes against a nearly active constraint.
+            if let Some(switch) = s.boundary_switch_mu
+                && mu <= switch
+                && x.slack(lambda) <= 0.1 * lambda
+                && x.glt.dot(&x.ge) > 0.0
+            {
+                return self.boundary_phase(x, lbfgs, best, best_ln_t);
+            }
             // Stop after mu_final, unless an active constraint is still farther than the final
             // boundary search should move (then keep following the central path).
             let far = nu > 0.0 && x.slack(lambda) > 10.0 * BOUNDARY_TOLERANCE * lambda;
             if mu <= s.mu_final * (1.0 + 1e-12) && !(far && mu > MU_FLOOR) {
-                stalled_final = stall >= s.stall_iterations;
-                break;
+                break if end == StageEnd::Cap {
+                    Stop::StageCap
+                } else {
+                    Stop::Converged
+                };
             }
             mu *= s.mu_decrease;
             if mu < s.mu_final && !far {
                 mu = s.mu_final;
             }
-        }
+        };
         // The last iterate is the most accurate on the central path; prefer it unless an earlier
         // one is better in T.
         if x.p.t >= best.p.t {
             best = x;
         }
-        Ok(StartOutcome {
-            best,
-            stalled: stalled_final,
-            budget_hit: false,
-        })
+        Ok(StartOutcome { best, stop })
+    }
+
+    /// The primal-dual quasi-Newton direction `-(B + sigma a a')^-1 grad phi` with `a = grad E`,
+    /// `B^-1` the L-BFGS two-loop operator (Sherman–Morrison for the rank-one term).
+    fn pd_direction(&self, lbfgs: &Lbfgs, x: &Iterate, gphi: &Mat, sigma: f64) -> Mat {
+        let pre = |q: &Mat| self.ctx.precondition(q);
+        if !(sigma > 0.0) {
+            return -lbfgs.apply(gphi, pre);
+        }
+        let [hg, ha] = lbfgs.apply_many([gphi, &x.ge], pre);
+        let denom = 1.0 + sigma * x.ge.dot(&ha);
+        if denom.is_finite() && denom > 0.0 {
+            let c = sigma * x.ge.dot(&hg) / denom;
+            -(hg - ha * c)
+        } else {
+            -hg
+        }
+    }
+
+    /// The boundary phase (active-set L-BFGS, no barrier), continuing from the barrier stages'
+    /// iterate `x`, L-BFGS memory and progress window: minimise `f = -ln T` subject to
+    /// `E <= lambda` with the constraint either inactive (plain L-BFGS steps, cut at the
+    /// boundary) or active (steps in the `H`-tangent space of `E = lambda`, `H` the L-BFGS
+    /// operator, pulled back into the band `[lambda (1 - ACTIVE_BAND), lambda)` along `H grad E`
+    /// by a secant iteration). On the boundary a straight barrier step is cut short by the
+    /// constraint's curvature (at `rand_n40`, 3.5 evaluations per iteration at `mu <= 1e-5`);
+    /// the restoration takes about one extra evaluation per step.
+    fn boundary_phase(
+        &mut self,
+        x0: Iterate,
+        mut lbfgs: Lbfgs,
+        mut best: Iterate,
+        mut best_ln_t: VecDeque<f64>,
+    ) -> Result<StartOutcome, DesignError> {
+        let s = self.settings;
+        let lambda = self.ctx.lambda;
+        let constrained = lambda.is_finite();
+        // The band [lambda - band, lambda) counts as "on the boundary".
+        let band = ACTIVE_BAND * lambda;
+        let mut x = x0;
+        let mut stall = 0usize;
+        let pre = |q: &Mat| self.ctx.precondition(q);
+        let stop = loop {
+            if let Some(stop) = self.out_of_budget() {
+                break stop;
+            }
+            let scale = self.ctx.scale(&x.p.k);
+            let fgrad = -&x.glt;
+            let hg = lbfgs.apply(&fgrad, pre);
+            let on_boundary = constrained && x.slack(lambda) <= band;
+            // Multiplier of `min f s.t. E <= lambda` in the H metric; the constraint stays active
+            // only while it holds the iterate back (nu > 0).
+            let mut active = None;
+            if on_boundary {
+                let ha = lbfgs.apply(&x.ge, pre);
+                let aha = x.ge.dot(&ha);
+                if aha > 0.0 {
+                    let nu = -x.ge.dot(&hg) / aha;
+                    if nu > 0.0 {
+                        active = Some((nu, ha));
+                    }
+                }
+            }
+            let (nu, d, normal) = match active {
+                Some((nu, ha)) => (nu, -(&hg + &ha * nu), Some(ha)),
+                None => (0.0, -hg, None),
+            };
+            let lag_grad = &fgrad + &x.ge * nu;
+            if lag_grad.norm() * scale <= 0.1 * s.tolerance {
+                break Stop::Converged;
+            }
+            let slope = fgrad.dot(&d);
+            if !(slope < 0.0) {
+                if lbfgs.is_empty() {
+                    break Stop::Converged;
+                }
+                lbfgs.clear();
+                continue;
+            }
+            let alpha0 = if lbfgs.is_empty() {
+                (1e-2 * scale / d.norm()).min(1.0)
+            } else {
+                1.0
+            };
+            let Some(new) = self.active_line_search(&x, &d, slope, normal.as_ref(), alpha0) else {
+                if lbfgs.is_empty() {
+                    // No descent at working precision even along the preconditioned gradient.
+                    break Stop::Converged;
+                }
+                lbfgs.clear();
+                continue;
+            };
+            let new = self.ctx.iterate(new)?;
+            self.iterations += 1;
+            // Curvature pair of the Lagrangian f + nu E (nu of this step).
+            let y = (&new.ge - &x.ge) * nu - (&new.glt - &x.glt);
+            lbfgs.push(&new.p.k - &x.p.k, y);
+            let f_old = -x.ln_t();
+            let f_new = -new.ln_t();
+            self.record(&new.p);
+            x = new;
+            if x.p.t > best.p.t {
+                best = x.clone();
+            }
+            if (f_old - f_new).abs() < s.stall_tolerance * f_old.abs().max(1.0) {
+                stall += 1;
+            } else {
+                stall = 0;
+            }
+            if stall >= s.stall_iterations {
+                break Stop::Converged;
+            }
+            best_ln_t.push_back(best.ln_t());
+            if best_ln_t.len() > s.progress_window + 1 {
+                best_ln_t.pop_front();
+            }
+            if best_ln_t.len() > s.progress_window
+                && best_ln_t.back().copied().unwrap_or(0.0)
+                    - best_ln_t.front().copied().unwrap_or(0.0)
+                    < s.progress_tolerance
+            {
+                break Stop::Progress;
+            }
+        };
+        if x.p.t >= best.p.t {
+            best = x;
+        }
+        Ok(StartOutcome { best, stop })
+    }
+
+    /// Backtracking (Armijo) search along `d` for the active-set method. With `normal = Some(v)`
+    /// (active constraint) each trial `K + alpha d` is restored onto the boundary along `v`;
+    /// otherwise a trial beyond the boundary is replaced by the boundary point on the segment.
+    fn active_line_search(
+        &self,
+        x: &Iterate,
+        d: &Mat,
+        slope: f64,
+        normal: Option<&Mat>,
+        alpha0: f64,
+    ) -> Option<Point> {
+        const C1: f64 = 1e-4;
+        let lambda = self.ctx.lambda;
+        let f0 = -x.ln_t();
+        let min_alpha = 1e-15 * self.ctx.scale(&x.p.k) / d.norm();
+        let mut alpha = alpha0;
+        while alpha > min_alpha {
+            let trial = &x.p.k + d * alpha;
+            let cand = match normal {
+                Some(v) => self.restore(trial, v, &x.ge),
+                None => match self.ctx.point(trial) {
+                    Some(p) if p.excess < lambda => Some(p),
+                    Some(_) => self.boundary_on_segment(x, d, alpha),
+                    None => None,
+                },
+            };
+            if let Some(p) = cand {
+                let f = -p.t.ln();
+                if f <= f0 + C1 * alpha * slope {
+                    return Some(p);
+                }
+                // Quadratic interpolation of the decrease, safeguarded.
+                let denom = 2.0 * (f - f0 - slope * alpha);
+                let aq = if denom > 0.0 {
+                    -slope * alpha * alpha / denom
+                } else {
+                    0.5 * alpha
+                };
+                alpha = aq.clamp(0.1 * alpha, 0.5 * alpha);
+            } else {
+                alpha *= 0.25;
+            }
+        }
+        None
+    }
+
+    /// Move `k` onto the boundary band along `v` (secant iteration on `E(k + beta v) = target`,
+    /// started from the linearisation with `grad E` at the previous iterate).
+    fn restore(&self, k: Mat, v: &Mat, ge: &Mat) -> Option<Point> {
+        let lambda = self.ctx.lambda;
+        let band = ACTIVE_BAND * lambda;
+        let target = lambda - 0.5 * band;
+        let p0 = self.ctx.point(k.clone())?;
+        let e0 = p0.excess - target;
+        if e0.abs() <= 0.5 * band {
+            return Some(p0);
+        }
+        let slope = ge.dot(v);
+        if !(slope > 0.0) {
+            return None;
+        }
+        let (mut b_prev, mut e_prev) = (0.0, e0);
+        let mut b = -e0 / slope;
+        for _ in 0..8 {
+            let p = self.ctx.point(&k + v * b)?;
+            let e = p.excess - target;
+            if e.abs() <= 0.5 * band {
+                return Some(p);
+            }
+            let denom = e - e_prev;
+            if denom == 0.0 {
+                return None;
+            }
+            let next = b - e * (b - b_prev) / denom;
+            (b_prev, e_prev) = (b, e);
+            b = next;
+        }
+        None
+    }
+
+    /// The point on `x + t d`, `0 < t < alpha`, where the excess enters the boundary band
+    /// (regula falsi; `K + alpha d` is stabilizing and beyond the boundary).
+    fn boundary_on_segment(&self, x: &Iterate, d: &Mat, alpha: f64) -> Option<Point> {
+        let lambda = self.ctx.lambda;
+        let band = ACTIVE_BAND * lambda;
+        let target = lambda - 0.5 * band;
+        let (mut lo, mut e_lo) = (0.0, x.p.excess - target);
+        let (mut hi, mut e_hi) = (alpha, f64::NAN);
+        let mut side = 0i32;
+        for _ in 0..40 {
+            let t = if e_hi.is_finite() {
+                let c = lo - e_lo * (hi - lo) / (e_hi - e_lo);
+                if c > lo && c < hi { c } else { 0.5 * (lo + hi) }
+            } else {
+                0.5 * (lo + hi)
+            };
+            let p = self.ctx.point(&x.p.k + d * t);
+            match p {
+                Some(p) if (p.excess - target).abs() <= 0.5 * band => return Some(p),
+                Some(p) if p.excess < target => {
+                    (lo, e_lo) = (t, p.excess - target);
+                    if side == -1 {
+                        e_hi *= 0.5;
+                    }
+                    side = -1;
+                }
+                Some(p) => {
+                    (hi, e_hi) = (t, p.excess - target);
+                    if side == 1 {
+                        e_lo *= 0.5;
+                    }
+                    side = 1;
+                }
+                None => {
+                    hi = t;
+                    e_hi = f64::NAN;
+                    side = 0;
+                }
+            }
+        }
+        None
     }
 
     /// Run the barrier stages from one strictly feasible start.
@@ -848,17 +1275,12 @@ impl Run<'_> {
         };
         let mut radius = 0.1 * unit;
         let mut best = x.clone();
-        let stalled_final;
-        loop {
+        let stop = loop {
             let mut stall = 0usize;
             let mut stage_it = 0usize;
             loop {
-                if self.iterations >= s.max_iterations {
-                    return Ok(StartOutcome {
-                        best,
-                        stalled: false,
-                        budget_hit: true,
-                    });
+                if let Some(stop) = self.out_of_budget() {
+                    return Ok(StartOutcome { best, stop });
                 }
                 let g = x.grad_phi(mu, lambda);
                 if g.norm() * self.ctx.scale(&x.p.k) <= 0.1 * s.tolerance {
@@ -912,23 +1334,22 @@ impl Run<'_> {
             let (nu, _) = self.ctx.kkt(&x);
             let far = nu > 0.0 && x.slack(lambda) > 10.0 * BOUNDARY_TOLERANCE * lambda;
             if mu <= s.mu_final * (1.0 + 1e-12) && !(far && mu > MU_FLOOR) {
-                stalled_final = stall >= s.stall_iterations;
-                break;
+                break if stall >= s.stall_iterations {
+                    Stop::Converged
+                } else {
+                    Stop::StageCap
+                };
             }
             mu *= s.mu_decrease;
             if mu < s.mu_final && !far {
                 mu = s.mu_final;
             }
             radius = radius.max(1e-3 * unit);
-        }
+        };
         if x.p.t >= best.p.t {
             best = x;
         }
-        Ok(StartOutcome {
-            best,
-            stalled: stalled_final,
-            budget_hit: false,
-        })
+        Ok(StartOutcome { best, stop })
     }
 
     /// Move an iterate whose constraint is active onto the boundary `E = lambda` along
@@ -1035,79 +1456,173 @@ fn pull_inside(ctx: &Context, k: &Mat, frac: f64) -> Option<Point> {
     None
 }
 
+/// A starting point, resolved inside its (possibly parallel) run.
+enum StartSpec<'k> {
+    KStar,
+    Problem1,
+    Warm(usize, &'k Mat),
+}
+
+/// One start's run and result (`None` when the start could not be used).
+struct StartRun<'a> {
+    name: String,
+    run: Run<'a>,
+    outcome: Option<StartOutcome>,
+}
+
+/// Resolve one starting point and optimise from it.
+fn run_start<'a>(
+    ctx: &'a Context<'a>,
+    settings: &'a GradientSettings,
+    start: Instant,
+    k0: &Point,
+    spec: StartSpec<'_>,
+) -> StartRun<'a> {
+    let pr = ctx.problem;
+    let mut run = Run {
+        ctx,
+        settings,
+        start,
+        deadline: settings.time_limit.map(|d| start + d),
+        iterations: 0,
+        history: Vec::new(),
+        notes: Vec::new(),
+    };
+    let (name, point) = match spec {
+        StartSpec::KStar => ("K*".to_string(), Some(k0.clone())),
+        StartSpec::Problem1 => {
+            let ds = trace_dual::DualSettings {
+                epsilon: Some(settings.epsilon),
+                ..Default::default()
+            };
+            let name = "the Problem 1 optimum".to_string();
+            match trace_dual::solve(pr, ctx.nominal, ctx.lambda, &ds) {
+                Ok(r) => {
+                    let p = pull_inside(ctx, &r.metrics.k, 0.9);
+                    if p.is_none() {
+                        run.notes
+                            .push("the Problem 1 optimum could not be used as a start".to_string());
+                    }
+                    (name, p)
+                }
+                Err(e) => {
+                    run.notes.push(format!("Problem 1 start skipped: {e}"));
+                    (name, None)
+                }
+            }
+        }
+        StartSpec::Warm(i, k) => {
+            let ok_shape = k.nrows() == pr.m() && k.ncols() == pr.n();
+            let p = ok_shape.then(|| pull_inside(ctx, k, 1.0 - 1e-6)).flatten();
+            if p.is_none() {
+                run.notes.push(format!(
+                    "warm start {} skipped (wrong shape, or no stabilizing feasible point toward K*)",
+                    i + 1
+                ));
+            }
+            (format!("warm start {}", i + 1), p)
+        }
+    };
+    let outcome = point.and_then(|p| {
+        run.record(&p);
+        let out = ctx
+            .iterate(p)
+            .map_err(DesignError::from)
+            .and_then(|it| run.optimise(it));
+        match out {
+            Ok(o) => Some(o),
+            Err(e) => {
+                run.notes.push(format!("start {name} failed: {e}"));
+                None
+            }
+        }
+    });
+    StartRun { name, run, outcome }
+}
+
 /// Solve Problem 2 by the barrier quasi-Newton method. `nominal` is the LQR design of `problem`.
+///
+/// The starts (`K*`, the Problem 1 optimum, the warm starts) are independent; with
+/// [`GradientSettings::parallel_starts`] they run on rayon's pool (two at a time on two cores),
+/// each deterministic, so the result does not depend on the scheduling (unless the time limit
+/// cuts a start short).
 pub fn solve(
     problem: &Problem,
     nominal: &Lqr,
     lambda: f64,
     settings: &GradientSettings,
 ) -> Result<DesignResult, DesignError> {
+    use rayon::prelude::*;
     check_positive("lambda", lambda)?;
     check_positive("epsilon", settings.epsilon)?;
+    if let Some(d) = settings.time_limit {
+        check_positive("time_limit (seconds)", d.as_secs_f64())?;
+    }
     let start = Instant::now();
     let mut ctx = Context::new(problem, nominal, lambda, settings.epsilon)?;
     if settings.precondition {
         ctx = ctx.with_metric()?;
     }
+    let k0 = ctx
+        .point(nominal.k.clone())
+        .ok_or_else(|| DesignError::Failed("W_eps is not positive definite at K*".to_string()))?;
+
+    let mut specs = vec![StartSpec::KStar];
+    if settings.start_from_problem1 {
+        specs.push(StartSpec::Problem1);
+    }
+    specs.extend(
+        settings
+            .warm_starts
+            .iter()
+            .enumerate()
+            .map(|(i, k)| StartSpec::Warm(i, k)),
+    );
+    let one = |spec| run_start(&ctx, settings, start, &k0, spec);
+    let runs: Vec<StartRun> = if settings.parallel_starts && specs.len() > 1 {
+        specs.into_par_iter().map(one).collect()
+    } else {
+        specs.into_iter().map(one).collect()
+    };
+
+    // Merge the starts' bookkeeping (in start order) and pick the best.
     let mut run = Run {
         ctx: &ctx,
         settings,
         start,
+        deadline: None,
         iterations: 0,
         history: Vec::new(),
         notes: Vec::new(),
     };
-
-    // Starting points: K*, the Problem 1 optimum, the warm starts.
-    let k0 = ctx
-        .point(nominal.k.clone())
-        .ok_or_else(|| DesignError::Failed("W_eps is not positive definite at K*".to_string()))?;
-    run.record(&k0);
-    let mut starts: Vec<(String, Point)> = vec![("K*".to_string(), k0)];
-    if settings.start_from_problem1 {
-        let ds = trace_dual::DualSettings {
-            epsilon: Some(settings.epsilon),
-            ..Default::default()
-        };
-        match trace_dual::solve(problem, nominal, lambda, &ds) {
-            Ok(r) => match pull_inside(&ctx, &r.metrics.k, 0.9) {
-                Some(p) => starts.push(("the Problem 1 optimum".to_string(), p)),
-                None => run
-                    .notes
-                    .push("the Problem 1 optimum could not be used as a start".to_string()),
-            },
-            Err(e) => run.notes.push(format!("Problem 1 start skipped: {e}")),
-        }
-    }
-    for (i, k) in settings.warm_starts.iter().enumerate() {
-        let ok_shape = k.nrows() == problem.m() && k.ncols() == problem.n();
-        match ok_shape.then(|| pull_inside(&ctx, k, 1.0 - 1e-6)).flatten() {
-            Some(p) => starts.push((format!("warm start {}", i + 1), p)),
-            None => run.notes.push(format!(
-                "warm start {} skipped (wrong shape, or no stabilizing feasible point toward K*)",
-                i + 1
-            )),
-        }
-    }
-
     let mut best: Option<(String, StartOutcome)> = None;
-    let mut any_budget_hit = false;
-    for (name, p) in starts {
-        let it = ctx.iterate(p)?;
-        let out = run.optimise(it)?;
-        any_budget_hit |= out.budget_hit;
-        let better = best.as_ref().is_none_or(|(_, b)| out.best.p.t > b.best.p.t);
-        if better {
-            best = Some((name, out));
+    let mut stops = Vec::new();
+    for sr in runs {
+        run.iterations += sr.run.iterations;
+        run.notes.extend(sr.run.notes);
+        for mut h in sr.run.history {
+            h.iteration = run.history.len();
+            run.history.push(h);
+        }
+        if let Some(out) = sr.outcome {
+            stops.push(out.stop);
+            if best.as_ref().is_none_or(|(_, b)| out.best.p.t > b.best.p.t) {
+                best = Some((sr.name, out));
+            }
         }
     }
     let Some((name, mut out)) = best else {
-        return Err(DesignError::Failed("no starting point".to_string()));
+        return Err(DesignError::Failed(format!(
+            "no start could be optimised: {}",
+            run.notes.join("; ")
+        )));
     };
 
-    // Finish on the boundary when the constraint is active.
+    // Finish on the boundary when the constraint is active, or when the objective still pushes
+    // against it (a start stopped by the progress rule may end short of the boundary).
     let (nu, _) = ctx.kkt(&out.best);
-    if nu > 0.0
+    let pushes = lambda.is_finite() && out.best.glt.dot(&out.best.ge) > 0.0;
+    if (nu > 0.0 || pushes)
         && let Some(b) = run.push_to_boundary(&out.best)
     {
         out.best = b;
@@ -1115,25 +1630,38 @@ pub fn solve(
     }
     let (nu, kkt) = ctx.kkt(&out.best);
     run.notes.push(format!(
-        "best start: {name}; KKT stationarity {kkt:.2e}, multiplier estimate {nu:.3e}"
+        "best start: {name} (stopped: {}); KKT stationarity {kkt:.2e}, multiplier estimate \
+         {nu:.3e}; {} gain evaluations",
+        out.stop.describe(),
+        ctx.evaluations.load(Ordering::Relaxed)
     ));
     // A stall only counts as convergence near a KKT point: an ill-conditioned crawl with a large
     // stationarity measure is reported as not converged, never as a certified optimum.
-    let mut status =
-        if kkt <= settings.tolerance || (out.stalled && kkt <= 1e3 * settings.tolerance) {
-            Status::Converged
-        } else {
-            Status::MaxIterations
-        };
-    if status == Status::MaxIterations {
+    let mut status = if kkt <= settings.tolerance
+        || (out.stop == Stop::Converged && kkt <= 1e3 * settings.tolerance)
+    {
+        Status::Converged
+    } else if stops.contains(&Stop::TimeLimit) {
+        Status::TimeLimit
+    } else if stops.contains(&Stop::MaxIterations) {
+        Status::MaxIterations
+    } else {
+        Status::Stalled
+    };
+    if status != Status::Converged {
+        let cut: Vec<&str> = stops
+            .iter()
+            .filter(|s| matches!(s, Stop::TimeLimit | Stop::MaxIterations))
+            .map(|s| s.describe())
+            .collect();
         run.notes.push(format!(
-            "stopped {} with KKT stationarity {kkt:.2e} > tolerance {:.1e}",
-            if any_budget_hit {
-                "at the iteration limit"
+            "not certified: KKT stationarity {kkt:.2e} > tolerance {:.1e}{}",
+            settings.tolerance,
+            if cut.is_empty() {
+                String::new()
             } else {
-                "before the barrier path converged"
-            },
-            settings.tolerance
+                format!("; starts cut short: {}", cut.join(", "))
+            }
         ));
     }
 

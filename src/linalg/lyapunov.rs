@@ -153,6 +153,41 @@ impl LyapunovSolver {
         Ok(solver)
     }
 
+    /// Factorise `A` once for both `A X + X A' + Q = 0` and `A'X + XA + Q = 0`; returns
+    /// `(forward, adjoint)`, equivalent to `(LyapunovSolver::new(a)?, LyapunovSolver::adjoint(a)?)`.
+    ///
+    /// Below [`SIGN_MIN_N`] one real Schur form `A = U T U'` serves both: with `J` the reversal
+    /// permutation, `A' = (U J) (J T' J) (U J)'` and `J T' J` is again quasi-upper-triangular
+    /// (same 2x2 blocks, in reverse order), so the adjoint costs an `O(n^2)` copy instead of a
+    /// second Schur decomposition (the dominant cost of a solver below n ~ 150). At and above
+    /// [`SIGN_MIN_N`] the two are built separately (sign iterations).
+    pub fn pair(a: &Mat) -> Result<(Self, Self), LinalgError> {
+        let n = a.nrows();
+        check_square(a, n, "A (Lyapunov)")?;
+        check_finite(a, "A (Lyapunov)")?;
+        if n >= SIGN_MIN_N {
+            return Ok((
+                Self::from_owned(a.clone())?,
+                Self::from_owned(a.transpose())?,
+            ));
+        }
+        let RealSchur { u, t } = real_schur(a)?;
+        let rev = |i: usize| n - 1 - i;
+        let t_adj = Mat::from_fn(n, n, |i, j| t[(rev(j), rev(i))]);
+        let u_adj = Mat::from_fn(n, n, |i, j| u[(i, rev(j))]);
+        let adjoint = Self {
+            a: a.transpose(),
+            sign: None,
+            schur: OnceLock::from(Ok(RealSchur { u: u_adj, t: t_adj })),
+        };
+        let forward = Self {
+            a: a.clone(),
+            sign: None,
+            schur: OnceLock::from(Ok(RealSchur { u, t })),
+        };
+        Ok((forward, adjoint))
+    }
+
     fn from_owned(a: Mat) -> Result<Self, LinalgError> {
         let sign = if a.nrows() >= SIGN_MIN_N {
             sign_iterates(&a)
@@ -227,16 +262,41 @@ impl LyapunovSolver {
 
     fn solve_schur(&self, q: &Mat, symmetric: bool) -> Result<Lyapunov, LinalgError> {
         let RealSchur { u, t } = self.schur()?;
-        let f = super::dense::matmul(&super::dense::matmul(&u.transpose(), q), u);
-        let y = solve_quasi_triangular(t, &f)?;
-        let mut x = super::dense::matmul(&super::dense::matmul(u, &y), &u.transpose());
-        if symmetric {
-            x = super::symmetrize(&x);
-        }
+        // Below the sign-function size nalgebra's product is the faster one (measured 0.08 ms vs
+        // 0.14 ms at n = 100; `tr_mul` is 10x slower than an explicit transpose).
+        let mm = |a: &Mat, b: &Mat| {
+            if a.nrows() < SIGN_MIN_N {
+                a * b
+            } else {
+                super::dense::matmul(a, b)
+            }
+        };
+        let ut = u.transpose();
+        let f = mm(&mm(&ut, q), u);
+        let y = if symmetric {
+            solve_quasi_triangular_sym(t, &super::symmetrize(&f))?
+        } else {
+            solve_quasi_triangular(t, &f)?
+        };
+        let uy = mm(u, &y);
+        let x = if symmetric {
+            // Y is symmetric too: U Y U' = U (U Y)'.
+            super::symmetrize(&mm(u, &uy.transpose()))
+        } else {
+            mm(&uy, &ut)
+        };
         if !super::is_finite(&x) {
             return Err(LinalgError::LyapunovSingular);
         }
-        let residual = lyap_residual(&self.a, &x, q);
+        let residual = if symmetric {
+            // A X + X A' = (A X) + (A X)' for symmetric X: one product instead of two.
+            let ax = mm(&self.a, &x);
+            let r = &ax + ax.transpose() + q;
+            let scale = 2.0 * self.a.norm() * x.norm() + q.norm();
+            if scale == 0.0 { 0.0 } else { r.norm() / scale }
+        } else {
+            lyap_residual(&self.a, &x, q)
+        };
         Ok(Lyapunov {
             x,
             residual,
@@ -526,6 +586,99 @@ fn solve_quasi_triangular(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
     Ok(Mat::from_vec(n, n, y))
 }
 
+/// [`solve_quasi_triangular`] for symmetric `F` (so `Y` is symmetric): column block `J` only
+/// solves rows `0..after` (its rows below are row `J` of the later columns, already known), which
+/// halves the flops. The result is exactly symmetric outside the diagonal blocks.
+fn solve_quasi_triangular_sym(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
+    let n = t.nrows();
+    let bl = blocks(t);
+    let ts = t.as_slice();
+    let tnorm = t
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    let tol = 64.0 * f64::EPSILON * tnorm;
+    let mut y: Vec<f64> = f.as_slice().iter().map(|v| -v).collect();
+    for (jb, &(j0, sj)) in bl.iter().enumerate().rev() {
+        let after = j0 + sj;
+        let (head, tail) = y.split_at_mut(after * n);
+        let cols = &mut head[j0 * n..];
+        for jj in 0..sj {
+            let col = &mut cols[jj * n..(jj + 1) * n];
+            // Rows after.. of column j0 + jj: Y(i, j) = Y(j, i), column i already solved.
+            for i in after..n {
+                col[i] = tail[(i - after) * n + j0 + jj];
+            }
+            // rhs(0..after, j) -= sum_{l >= after} Y(0..after, l) T(j, l)
+            for l in after..n {
+                let coef = ts[(j0 + jj) + l * n];
+                if coef != 0.0 {
+                    axpy(
+                        -coef,
+                        &tail[(l - after) * n..(l - after) * n + after],
+                        &mut col[..after],
+                    );
+                }
+            }
+            // rhs(0..after, j) -= T(0..after, after..) Y(after.., j)
+            for k in after..n {
+                let coef = col[k];
+                if coef != 0.0 {
+                    let (top, _) = col.split_at_mut(after);
+                    axpy(-coef, &ts[k * n..k * n + after], top);
+                }
+            }
+        }
+        let tjj = [
+            ts[j0 + j0 * n],
+            if sj == 2 { ts[j0 + (j0 + 1) * n] } else { 0.0 },
+            if sj == 2 { ts[j0 + 1 + j0 * n] } else { 0.0 },
+            if sj == 2 {
+                ts[j0 + 1 + (j0 + 1) * n]
+            } else {
+                0.0
+            },
+        ];
+        // Back substitution over the row blocks up to and including J.
+        for &(i0, si) in bl[..=jb].iter().rev() {
+            let tii = [
+                ts[i0 + i0 * n],
+                if si == 2 { ts[i0 + (i0 + 1) * n] } else { 0.0 },
+                if si == 2 { ts[i0 + 1 + i0 * n] } else { 0.0 },
+                if si == 2 {
+                    ts[i0 + 1 + (i0 + 1) * n]
+                } else {
+                    0.0
+                },
+            ];
+            let mut r = [0.0; 4];
+            for b in 0..sj {
+                for i in 0..si {
+                    r[b * si + i] = cols[b * n + i0 + i];
+                }
+            }
+            small_sylvester(&tii, si, &tjj, sj, &mut r, tol)?;
+            for b in 0..sj {
+                for i in 0..si {
+                    cols[b * n + i0 + i] = r[b * si + i];
+                }
+            }
+            if i0 > 0 {
+                for b in 0..sj {
+                    for i in 0..si {
+                        let coef = r[b * si + i];
+                        if coef != 0.0 {
+                            let tcol = &ts[(i0 + i) * n..(i0 + i) * n + i0];
+                            axpy(-coef, tcol, &mut cols[b * n..b * n + i0]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(Mat::from_vec(n, n, y))
+}
+
 /// Solve `Tii Z + Z Tjj' = R` (orders `si, sj <= 2`; blocks stored row-major as `[t00, t01, t10,
 /// t11]`, `R`/`Z` as `vec` in `r`) through its Kronecker form
 /// `(I (x) Tii + Tjj (x) I) vec(Z) = vec(R)`, by Gaussian elimination with complete pivoting.
@@ -631,6 +784,91 @@ mod tests {
         let q = dmatrix![1.0, 2.0, 0.0; 0.5, 1.0, 0.3; 0.0, -1.0, 2.0];
         let s = lyap(&a, &q).unwrap();
         assert!(s.residual < 1e-14, "{}", s.residual);
+    }
+
+    /// `pair` shares one Schur form: both solvers agree with separately factorised ones, their
+    /// residuals (recomputed here from `A`, not read from the solver) are at rounding level, and
+    /// the Hurwitz test is the same. The matrix mixes real eigenvalues and 2x2 blocks.
+    #[test]
+    fn pair_shares_the_schur_form() {
+        let n = 9;
+        let a = Mat::from_fn(n, n, |i, j| {
+            let (x, y) = (i as f64, j as f64);
+            ((1.3 * x + 0.7 * y).sin() + if i == j { -1.5 } else { 0.0 }) * 0.8
+                + if j == i + 1 { 2.0 } else { 0.0 }
+                - if i == j + 1 { 2.5 } else { 0.0 }
+        });
+        let q_sym = Mat::from_fn(n, n, |i, j| 1.0 / (1.0 + (i + j) as f64)) + Mat::identity(n, n);
+        let q_gen = Mat::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
+        let (fwd, adj) = LyapunovSolver::pair(&a).unwrap();
+        let schur_t = &fwd.schur().unwrap().t;
+        assert!(
+            blocks(schur_t).iter().any(|&(_, s)| s == 2),
+            "no complex pair"
+        );
+        assert_eq!(
+            fwd.is_hurwitz(),
+            LyapunovSolver::new(&a).unwrap().is_hurwitz()
+        );
+        assert_eq!(adj.is_hurwitz(), fwd.is_hurwitz());
+        let at = a.transpose();
+        for q in [&q_sym, &q_gen] {
+            let xf = fwd.solve(q).unwrap().x;
+            let xa = adj.solve(q).unwrap().x;
+            assert!(
+                lyap_residual(&a, &xf, q) < 1e-13,
+                "{}",
+                lyap_residual(&a, &xf, q)
+            );
+            assert!(
+                lyap_residual(&at, &xa, q) < 1e-13,
+                "{}",
+                lyap_residual(&at, &xa, q)
+            );
+            let xf2 = lyap(&a, q).unwrap().x;
+            let xa2 = lyap_adjoint(&a, q).unwrap().x;
+            assert!((&xf - &xf2).norm() <= 1e-12 * xf2.norm());
+            assert!((&xa - &xa2).norm() <= 1e-12 * xa2.norm());
+        }
+        // The symmetric-path residual reported by the solver is the true one.
+        let s = adj.solve(&q_sym).unwrap();
+        assert!((s.residual - lyap_residual(&at, &s.x, &q_sym)).abs() < 1e-15);
+    }
+
+    /// The symmetric quasi-triangular solver agrees with the general one and is exactly
+    /// symmetric off the diagonal blocks (several block patterns, including a 2x2 block first
+    /// and last).
+    #[test]
+    fn symmetric_triangular_solve_matches_general() {
+        let mut pairs = 0;
+        for (n, seed) in [
+            (1usize, 1.0f64),
+            (2, 2.0),
+            (5, 3.0),
+            (8, 4.0),
+            (13, 5.0),
+            (40, 6.0),
+        ] {
+            let a = Mat::from_fn(n, n, |i, j| {
+                let (x, y) = (i as f64, j as f64);
+                (seed * x + 0.7 * y).sin() - if i == j { 2.0 } else { 0.0 }
+                    + if i == j + 1 { 1.5 } else { 0.0 }
+                    - if j == i + 1 { 1.5 } else { 0.0 }
+            });
+            let RealSchur { t, .. } = real_schur(&a).unwrap();
+            pairs += blocks(&t).iter().filter(|&&(_, s)| s == 2).count();
+            let g = Mat::from_fn(n, n, |i, j| ((i * 3 + j * 5) % 7) as f64 - 3.0);
+            let f = &g + g.transpose();
+            let y1 = solve_quasi_triangular(&t, &f).unwrap();
+            let y2 = solve_quasi_triangular_sym(&t, &f).unwrap();
+            assert!((&y1 - &y2).norm() <= 1e-12 * y1.norm().max(1.0), "n = {n}");
+            let r = &t * &y2 + &y2 * t.transpose() + &f;
+            assert!(
+                r.norm() <= 1e-12 * (t.norm() * y2.norm() + f.norm()),
+                "n = {n}"
+            );
+        }
+        assert!(pairs >= 3, "only {pairs} complex pairs");
     }
 
     #[test]
