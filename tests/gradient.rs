@@ -202,7 +202,8 @@ fn check_result(p: &Problem, l: &Lqr, r: &advobs::design::DesignResult, lambda: 
     let (t, e) = t_and_excess(p, l, &r.metrics.k, 1e-4).expect("stabilizing");
     assert!((t - r.metrics.trace_weps_inv_vinv.unwrap()).abs() <= 1e-9 * t);
     assert!(e <= lambda * (1.0 + 1e-12), "infeasible: {e} > {lambda}");
-    assert!(r.constraint_slack >= -1e-12 * lambda);
+    // The final boundary search keeps a margin of 1e-10 lambda for exactly this recomputation.
+    assert!(r.constraint_slack >= 0.0, "slack {}", r.constraint_slack);
     let hist = r.history.as_ref().expect("history");
     assert!(!hist.is_empty());
     assert!(hist.iter().all(|h| h.feasible && h.trace_y.is_none()));
@@ -422,8 +423,8 @@ fn gradient_beats_ccp(n: usize, ccp_iterations: usize) {
         },
     )
     .expect("gradient");
-    // Absolute slack: the excess is computed as tr(P V) - J*, a difference of O(J*) numbers.
-    let tol = 1e-9 * l.cost;
+    // Rounding only: the excess is computed as tr(P V) - J*, a difference of O(J*) numbers.
+    let tol = 1e-12 * l.cost;
     let (t_c, e_c) = recompute(&p, &l, &c.metrics.k, eps).expect("CCP gain stabilizing");
     let (t_g, e_g) = recompute(&p, &l, &g.metrics.k, eps).expect("gradient gain stabilizing");
     eprintln!(

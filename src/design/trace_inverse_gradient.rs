@@ -89,7 +89,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// Relative distance `(lambda - E) / lambda` to which the final boundary search drives an active
-/// constraint (the result stays feasible: `0 <= lambda - E <= BOUNDARY_TOLERANCE * lambda`).
+/// constraint (the result stays feasible: `0.1 <= (lambda - E) / (BOUNDARY_TOLERANCE lambda)
+/// <= 0.5`, so rounding in a recomputed excess cannot make it infeasible).
 pub const BOUNDARY_TOLERANCE: f64 = 1e-9;
 
 /// Smallest barrier weight used while following the central path to an active constraint.
@@ -143,8 +144,9 @@ pub struct GradientSettings {
     pub progress_tolerance: f64,
     /// Window (iterations) of the progress rule.
     pub progress_window: usize,
-    /// L-BFGS: once a barrier stage with `mu` at or below this ends with the constraint active,
-    /// continue on the boundary by the active-set phase (`None`: barrier stages to the end).
+    /// L-BFGS: once a barrier stage with `mu` at or below this ends with the objective pushing
+    /// against a nearly active constraint (`<grad ln T, grad E> > 0`, slack at most 10% of
+    /// `lambda`), continue by the active-set boundary phase (`None`: barrier stages to the end).
     pub boundary_switch_mu: Option<f64>,
     /// Tolerance on the barrier-free KKT stationarity measure (see the module docs).
     pub tolerance: f64,
@@ -1107,10 +1109,10 @@ impl Run<'_> {
     fn restore(&self, k: Mat, v: &Mat, ge: &Mat) -> Option<Point> {
         let lambda = self.ctx.lambda;
         let band = ACTIVE_BAND * lambda;
-        let target = lambda - 0.5 * band;
+        let (target, half) = (lambda - 0.55 * band, 0.45 * band);
         let p0 = self.ctx.point(k.clone())?;
         let e0 = p0.excess - target;
-        if e0.abs() <= 0.5 * band {
+        if e0.abs() <= half {
             return Some(p0);
         }
         let slope = ge.dot(v);
@@ -1122,7 +1124,7 @@ impl Run<'_> {
         for _ in 0..8 {
             let p = self.ctx.point(&k + v * b)?;
             let e = p.excess - target;
-            if e.abs() <= 0.5 * band {
+            if e.abs() <= half {
                 return Some(p);
             }
             let denom = e - e_prev;
@@ -1141,7 +1143,7 @@ impl Run<'_> {
     fn boundary_on_segment(&self, x: &Iterate, d: &Mat, alpha: f64) -> Option<Point> {
         let lambda = self.ctx.lambda;
         let band = ACTIVE_BAND * lambda;
-        let target = lambda - 0.5 * band;
+        let (target, half) = (lambda - 0.55 * band, 0.45 * band);
         let (mut lo, mut e_lo) = (0.0, x.p.excess - target);
         let (mut hi, mut e_hi) = (alpha, f64::NAN);
         let mut side = 0i32;
@@ -1154,7 +1156,7 @@ impl Run<'_> {
             };
             let p = self.ctx.point(&x.p.k + d * t);
             match p {
-                Some(p) if (p.excess - target).abs() <= 0.5 * band => return Some(p),
+                Some(p) if (p.excess - target).abs() <= half => return Some(p),
                 Some(p) if p.excess < target => {
                     (lo, e_lo) = (t, p.excess - target);
                     if side == -1 {
@@ -1356,7 +1358,12 @@ impl Run<'_> {
     /// `grad ln T` (falling back to `grad E`), keeping `0 <= lambda - E <= tol lambda`.
     fn push_to_boundary(&mut self, x: &Iterate) -> Option<Iterate> {
         let lambda = self.ctx.lambda;
-        let tol = 0.5 * BOUNDARY_TOLERANCE * lambda;
+        // Aim at lambda (1 - BOUNDARY_TOLERANCE / 10), to within 0.4 BOUNDARY_TOLERANCE: the
+        // margin keeps the result feasible when the excess is recomputed by another formula
+        // (rounding differences ~1e-13 lambda).
+        let margin = 0.1 * BOUNDARY_TOLERANCE * lambda;
+        let tol = 0.4 * BOUNDARY_TOLERANCE * lambda;
+        let lambda = lambda - margin;
         for dir in [&x.glt, &x.ge] {
             let dn = dir.norm();
             let slope = x.ge.dot(dir);
