@@ -1242,8 +1242,7 @@ fn controllability(file: &str, a: &Mat, b: &Mat) -> Result<Controllability, Mode
     if modes.is_empty() {
         return Ok(Controllability::Controllable);
     }
-    let unstable =
-        pbh::unstable_uncontrollable_modes(a, b, pbh::DEFAULT_PBH_TOL).map_err(numerical)?;
+    let unstable = pbh::unstable_of(a, modes.clone());
     // Sorted by real part, descending: the first is the most unstable.
     if let Some(&eigenvalue) = unstable.first() {
         return Err(ModelError::NotStabilizable {

@@ -41,6 +41,11 @@ const SVD_MAX_ITER: usize = 10_000;
 /// (descending), then imaginary part. `tol` is the relative rank tolerance (see
 /// [`DEFAULT_PBH_TOL`]); `(A, B)` is controllable exactly when the result is empty.
 pub fn uncontrollable_modes(a: &Mat, b: &Mat, tol: f64) -> Result<Vec<(f64, f64)>, LinalgError> {
+    modes(a, b, tol, a.nrows() >= STAIRCASE_MIN_N)
+}
+
+/// [`uncontrollable_modes`], screening candidates by the staircase when `screen` is set.
+fn modes(a: &Mat, b: &Mat, tol: f64, screen: bool) -> Result<Vec<(f64, f64)>, LinalgError> {
     let n = a.nrows();
     super::check_square(a, n, "A")?;
     if b.nrows() != n {
@@ -55,11 +60,24 @@ pub fn uncontrollable_modes(a: &Mat, b: &Mat, tol: f64) -> Result<Vec<(f64, f64)
     if n == 0 {
         return Ok(Vec::new());
     }
-    let eig = super::closed_loop_eigenvalues(a).ok_or(LinalgError::NotConverged {
+    let scale = frobenius(a, b).max(f64::MIN_POSITIVE);
+    // Candidate eigenvalues: all of A's, or for large n only those of the part the controllability
+    // staircase leaves uncontrollable (none when it finds the whole space controllable). The PBH
+    // test below decides every candidate.
+    let staircase = if screen {
+        staircase_uncontrollable_part(a, b, STAIRCASE_TOL * scale)?
+    } else {
+        Staircase::Inconclusive
+    };
+    let candidates_of = match staircase {
+        Staircase::Controllable => return Ok(Vec::new()),
+        Staircase::Uncontrollable(a22) => a22,
+        Staircase::Inconclusive => a.clone(),
+    };
+    let eig = super::closed_loop_eigenvalues(&candidates_of).ok_or(LinalgError::NotConverged {
         what: "Schur decomposition of A (PBH test)",
         iterations: 0,
     })?;
-    let scale = frobenius(a, b).max(f64::MIN_POSITIVE);
     let threshold = tol * scale;
     let radius = CLUSTER_RADIUS * a.norm().max(1.0);
     let mut out = Vec::new();
@@ -90,6 +108,100 @@ pub fn uncontrollable_modes(a: &Mat, b: &Mat, tol: f64) -> Result<Vec<(f64, f64)
     Ok(out)
 }
 
+/// Size from which [`uncontrollable_modes`] screens with the controllability staircase: testing
+/// every eigenvalue costs one complex `n x (n + m)` SVD each, i.e. hours at n = 1000.
+const STAIRCASE_MIN_N: usize = 64;
+
+/// Relative threshold (times `||[A, B]||_F`) of the staircase's rank decisions. Looser than the
+/// PBH tolerance on purpose: the staircase only proposes candidates, the PBH test decides them.
+const STAIRCASE_TOL: f64 = 1e-7;
+
+/// Largest trusted rounding amplification of the staircase: each step divides the trailing
+/// (uncontrollable) part's rounding errors by the step's smallest kept singular value (times
+/// `||A||_2`), so a long or badly compressed staircase can see an uncontrollable mode as weakly
+/// controllable (Paige 1981). Beyond `eps * amplification > STAIRCASE_TOL / 100` every
+/// eigenvalue is tested instead.
+const STAIRCASE_MAX_AMPLIFICATION: f64 = STAIRCASE_TOL / 100.0 / f64::EPSILON;
+
+/// Verdict of the staircase screen.
+enum Staircase {
+    /// The controllable part fills the space.
+    Controllable,
+    /// The trailing block `A22` left uncontrollable.
+    Uncontrollable(Mat),
+    /// Too many steps or too small a compression to trust: test every eigenvalue.
+    Inconclusive,
+}
+
+/// The controllability staircase (as SLICOT `AB01ND` / MATLAB `ctrbf`): orthogonal similarities
+/// `A <- H' A H` (Householder reflectors) compress `B`, then each new sub-diagonal block, to full
+/// row rank, dropping singular values `<= thr`. Returns `None` when the controllable part fills
+/// the space, else the trailing block `A22` whose eigenvalues are the (numerically) uncontrollable
+/// modes; [`Staircase::Inconclusive`] beyond [`STAIRCASE_MAX_AMPLIFICATION`]. `O(n^3)` in all
+/// (`O(n^2)` per reflector). Written here:
+/// neither `nalgebra` nor `faer` has it; `faer`'s thin SVD makes the rank decisions.
+fn staircase_uncontrollable_part(a: &Mat, b: &Mat, thr: f64) -> Result<Staircase, LinalgError> {
+    use super::dense::{as_faer, from_faer};
+    let n = a.nrows();
+    let norm_a = super::spectral_norm(a);
+    let mut amplification = 1.0;
+    let mut a = a.clone();
+    let mut z = b.clone();
+    let mut off = 0;
+    loop {
+        let svd = as_faer(&z)
+            .thin_svd()
+            .map_err(|_| LinalgError::NotConverged {
+                what: "SVD of a staircase block (controllability test)",
+                iterations: 0,
+            })?;
+        let sv = svd.S().column_vector();
+        let u = from_faer(svd.U());
+        let keep: Vec<usize> = (0..sv.nrows())
+            .filter(|&i| sv[i] > thr && sv[i].is_finite())
+            .take(n - off)
+            .collect();
+        let r = keep.len();
+        if off > 0 && r > 0 {
+            let smallest = keep.iter().map(|&i| sv[i]).fold(f64::INFINITY, f64::min);
+            amplification *= (norm_a / smallest).max(1.0);
+            if !(amplification <= STAIRCASE_MAX_AMPLIFICATION) {
+                return Ok(Staircase::Inconclusive);
+            }
+        }
+        if r == 0 {
+            return Ok(Staircase::Uncontrollable(
+                a.view((off, off), (n - off, n - off)).into_owned(),
+            ));
+        }
+        // Householder QR of the kept left singular vectors; each reflector is applied to A as a
+        // similarity on rows/columns off + j...
+        let mut u1 = Mat::from_fn(n - off, r, |i, j| u[(i, keep[j])]);
+        for j in 0..r {
+            let len = n - off - j;
+            let mut v = u1.column(j).rows(j, len).into_owned();
+            let alpha = v.norm();
+            if alpha == 0.0 {
+                continue;
+            }
+            v[0] += if v[0] >= 0.0 { alpha } else { -alpha };
+            let beta = 2.0 / v.norm_squared();
+            let w = u1.view((j, j), (len, r - j)).tr_mul(&v);
+            u1.view_mut((j, j), (len, r - j)).ger(-beta, &v, &w, 1.0);
+            let w = a.rows(off + j, len).tr_mul(&v);
+            a.rows_mut(off + j, len).ger(-beta, &v, &w, 1.0);
+            let w = a.columns(off + j, len) * &v;
+            a.columns_mut(off + j, len).ger(-beta, &w, &v, 1.0);
+        }
+        let prev = off;
+        off += r;
+        if off >= n {
+            return Ok(Staircase::Controllable);
+        }
+        z = a.view((off, prev), (n - off, r)).into_owned();
+    }
+}
+
 /// Eigenvalues `l` of `A` with `rank [A' - l I, C'] < n`: the unobservable modes of `(A, C)`
 /// (the dual PBH test; see [`uncontrollable_modes`]).
 pub fn unobservable_modes(a: &Mat, c: &Mat, tol: f64) -> Result<Vec<(f64, f64)>, LinalgError> {
@@ -110,11 +222,14 @@ pub fn unstable_uncontrollable_modes(
     b: &Mat,
     tol: f64,
 ) -> Result<Vec<(f64, f64)>, LinalgError> {
+    Ok(unstable_of(a, uncontrollable_modes(a, b, tol)?))
+}
+
+/// The modes (from [`uncontrollable_modes`] of `(A, B)`) with
+/// `Re l >= -STABILITY_MARGIN * max(1, ||A||_F)`.
+pub fn unstable_of(a: &Mat, modes: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
     let margin = STABILITY_MARGIN * a.norm().max(1.0);
-    Ok(uncontrollable_modes(a, b, tol)?
-        .into_iter()
-        .filter(|l| l.0 >= -margin)
-        .collect())
+    modes.into_iter().filter(|l| l.0 >= -margin).collect()
 }
 
 /// `(A, B)` is controllable (Assumption 1): no eigenvalue fails the PBH rank test.
@@ -365,6 +480,78 @@ mod tests {
         assert_eq!(un.len(), 2, "{un:?}");
         assert!(close(un[0], (0.0, -1.0), 1e-12) && close(un[1], (0.0, 1.0), 1e-12));
         assert!(!is_stabilizable(&a, &b, DEFAULT_PBH_TOL).unwrap());
+    }
+
+    /// n = 90: a controllable random part of size 85 and an uncontrollable part with eigenvalues
+    /// 0.5, -1, -4 and -2 +/- 3i, hidden by an orthogonal change of basis. The staircase screen
+    /// finds exactly those modes, as the full PBH scan over every eigenvalue does.
+    #[test]
+    fn staircase_screen_agrees_with_the_full_scan() {
+        // 3 inputs: a 29-step staircase, inconclusive, so every eigenvalue is tested;
+        // 40 inputs: 3 steps, the screen decides.
+        for k in [3, 40] {
+            staircase_case(k);
+        }
+    }
+
+    fn staircase_case(k: usize) {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (n, nc) = (90, 85);
+        let mut g = || -> f64 { StandardNormal.sample(&mut rng) };
+        let mut a0 = Mat::zeros(n, n);
+        let mut b0 = Mat::zeros(n, k);
+        for i in 0..nc {
+            for j in 0..n {
+                a0[(i, j)] = g() / (n as f64).sqrt();
+            }
+            for j in 0..k {
+                b0[(i, j)] = g();
+            }
+        }
+        for i in nc..n {
+            for j in 0..nc {
+                a0[(i, j)] = 0.0;
+            }
+        }
+        let a22 = m(&[
+            &[-1.0, 0.3, 0.0, 0.1, 0.2],
+            &[0.0, 0.5, 0.4, 0.0, 0.0],
+            &[0.0, 0.0, -2.0, 3.0, 0.0],
+            &[0.0, 0.0, -3.0, -2.0, 0.0],
+            &[0.0, 0.0, 0.0, 0.0, -4.0],
+        ]);
+        a0.view_mut((nc, nc), (5, 5)).copy_from(&a22);
+        let t = Mat::from_fn(n, n, |_, _| g()).qr().q();
+        let a = &t * &a0 * t.transpose();
+        let b = &t * &b0;
+        let thr = STAIRCASE_TOL * frobenius(&a, &b);
+        let verdict = staircase_uncontrollable_part(&a, &b, thr).unwrap();
+        match (k, verdict) {
+            (40, Staircase::Uncontrollable(a22)) => assert_eq!(a22.nrows(), 5),
+            (40, _) => panic!("the 3-step staircase should decide"),
+            (_, v) => assert!(matches!(v, Staircase::Inconclusive)),
+        }
+        let fast = modes(&a, &b, DEFAULT_PBH_TOL, true).unwrap();
+        let full = modes(&a, &b, DEFAULT_PBH_TOL, false).unwrap();
+        let want = [
+            (0.5, 0.0),
+            (-1.0, 0.0),
+            (-2.0, -3.0),
+            (-2.0, 3.0),
+            (-4.0, 0.0),
+        ];
+        for got in [&fast, &full] {
+            assert_eq!(got.len(), want.len(), "{got:?}");
+            for (x, y) in got.iter().zip(want.iter()) {
+                assert!(close(*x, *y, 1e-8), "{got:?}");
+            }
+        }
+        // Controllable (B acts on every block): nothing, by both.
+        let b2 = Mat::from_fn(n, k, |_, _| g());
+        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, true).unwrap().is_empty());
+        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, false).unwrap().is_empty());
     }
 
     #[test]
