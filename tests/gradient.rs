@@ -207,6 +207,10 @@ fn check_result(p: &Problem, l: &Lqr, r: &advobs::design::DesignResult, lambda: 
     let hist = r.history.as_ref().expect("history");
     assert!(!hist.is_empty());
     assert!(hist.iter().all(|h| h.feasible && h.trace_y.is_none()));
+    // Iterations count across the starts; the history is thinned after HISTORY_DENSE.
+    assert!(hist.windows(2).all(|w| w[0].iteration < w[1].iteration));
+    let per_start = 1 + grad::HISTORY_DENSE + 180 + r.solver.iterations / 100;
+    assert!(hist.len() <= 1 + 3 * per_start, "{} records", hist.len());
     t
 }
 

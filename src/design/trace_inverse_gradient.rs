@@ -117,6 +117,10 @@ pub enum InnerSolver {
 /// [`BOUNDARY_TOLERANCE`]).
 pub const ACTIVE_BAND: f64 = 1e-7;
 
+/// Iterations of each start recorded one by one in the history (then every 10th and every
+/// 100th, [`GradientSettings::record_history`]).
+pub const HISTORY_DENSE: usize = 200;
+
 /// Largest number of gain entries for which [`InnerSolver::Auto`] picks Newton–CG.
 pub const NEWTON_MAX_ENTRIES: usize = 64;
 
@@ -175,8 +179,11 @@ pub struct GradientSettings {
     pub cg_iterations: usize,
     /// Precondition L-BFGS with the excess metric at `K*` (`dK -> R^-1 dK Z*^-1`, Lemma 1).
     pub precondition: bool,
-    /// Record an [`IterationRecord`] for every iteration (costs one extra Lyapunov solve and two
-    /// symmetric eigendecompositions per iteration).
+    /// Record [`IterationRecord`]s: each start's starting point, its first [`HISTORY_DENSE`]
+    /// iterations, then every 10th up to `10 HISTORY_DENSE`, then every 100th, and the final
+    /// boundary point (each record costs one extra Lyapunov solve and two symmetric
+    /// eigendecompositions). `iteration` counts across the starts in order (start `k`'s
+    /// iterations follow start `k - 1`'s).
     pub record_history: bool,
 }
 
@@ -688,6 +695,19 @@ enum StageEnd {
 }
 
 impl Run<'_> {
+    /// Record an accepted iterate, thinned as in [`GradientSettings::record_history`].
+    fn record_iterate(&mut self, p: &Point) {
+        let stride = match self.iterations {
+            i if i <= HISTORY_DENSE => 1,
+            i if i <= 10 * HISTORY_DENSE => 10,
+            _ => 100,
+        };
+        if self.iterations.is_multiple_of(stride) {
+            self.record(p);
+        }
+    }
+
+    /// Record a point as iteration `self.iterations` of this start.
     fn record(&mut self, p: &Point) {
         if !self.settings.record_history {
             return;
@@ -703,7 +723,7 @@ impl Run<'_> {
             None => (None, Vec::new()),
         };
         self.history.push(IterationRecord {
-            iteration: self.history.len(),
+            iteration: self.iterations,
             trace_y: None,
             t: p.t,
             trace_winv,
@@ -863,7 +883,7 @@ impl Run<'_> {
                 lbfgs.push(&new.p.k - &x.p.k, y);
                 let f_old = x.phi(mu, lambda);
                 let f_new = new.phi(mu, lambda);
-                self.record(&new.p);
+                self.record_iterate(&new.p);
                 x = new;
                 if x.p.t > best.p.t {
                     best = x.clone();
@@ -1027,7 +1047,7 @@ impl Run<'_> {
             lbfgs.push(&new.p.k - &x.p.k, y);
             let f_old = -x.ln_t();
             let f_new = -new.ln_t();
-            self.record(&new.p);
+            self.record_iterate(&new.p);
             x = new;
             if x.p.t > best.p.t {
                 best = x.clone();
@@ -1311,7 +1331,7 @@ impl Run<'_> {
                     let new = self.ctx.iterate(p)?;
                     let lt_change = (new.ln_t() - x.ln_t()).abs() / x.ln_t().abs().max(1.0);
                     let f_change = (f0 - f1).abs() / f0.abs().max(1.0);
-                    self.record(&new.p);
+                    self.record_iterate(&new.p);
                     x = new;
                     if x.p.t > best.p.t {
                         best = x.clone();
@@ -1604,13 +1624,16 @@ pub fn solve(
     };
     let mut best: Option<(String, StartOutcome)> = None;
     let mut stops = Vec::new();
+    let mut offset = 0;
     for sr in runs {
         run.iterations += sr.run.iterations;
         run.notes.extend(sr.run.notes);
         for mut h in sr.run.history {
-            h.iteration = run.history.len();
+            h.iteration += offset;
             run.history.push(h);
         }
+        // Start k's iterations 0..=N_k follow start k-1's.
+        offset += sr.run.iterations + 1;
         if let Some(out) = sr.outcome {
             stops.push(out.stop);
             if best.as_ref().is_none_or(|(_, b)| out.best.p.t > b.best.p.t) {
@@ -1634,6 +1657,9 @@ pub fn solve(
     {
         out.best = b;
         run.record(&out.best.p);
+        if let Some(h) = run.history.last_mut() {
+            h.iteration = offset;
+        }
     }
     let (nu, kkt) = ctx.kkt(&out.best);
     run.notes.push(format!(
