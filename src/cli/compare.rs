@@ -170,6 +170,14 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         P2Method::Ccp => Method::Ccp,
         P2Method::Gradient => Method::Gradient,
     };
+    if m2 == Method::Ccp && problem.n() > 20 {
+        // Measured: ~3.4 s per CCP subproblem at n = 20, no run finished at n = 40 (benches/problem2.rs).
+        eprintln!(
+            "note: Algorithm 2 (CCP) at n = {} can take a very long time; \
+             --p2-method gradient scales far better",
+            problem.n()
+        );
+    }
     let (d1, d2) = rayon::join(
         || design::solve(&problem, &nominal, Objective::Trace, Some(m1), params),
         || {
