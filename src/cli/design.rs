@@ -44,7 +44,7 @@ pub struct Args {
     /// split written in Y_j^{-1/2} Y Y_j^{-1/2}, converges in tens of iterations), `scaled`, or
     /// `paper` (Lemma 4 exactly as printed; can creep for hundreds of iterations).
     #[arg(long, value_enum)]
-    pub split: Option<CcpSplit>,
+    pub split: Option<Split>,
     /// Print JSON instead of tables.
     #[arg(long)]
     pub json: bool,
@@ -73,27 +73,6 @@ pub struct Params {
 /// at the iteration cap (`tests/ccp.rs`).
 pub const DEFAULT_CCP_SPLIT: Split = Split::Whitened;
 
-/// `--split` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum CcpSplit {
-    /// The paper's split (Lemma 4).
-    Paper,
-    /// Blocks rescaled by tr(Y_j)/n.
-    Scaled,
-    /// The paper's split in whitened variables (default).
-    Whitened,
-}
-
-impl From<CcpSplit> for Split {
-    fn from(s: CcpSplit) -> Split {
-        match s {
-            CcpSplit::Paper => Split::Paper,
-            CcpSplit::Scaled => Split::Scaled,
-            CcpSplit::Whitened => Split::Whitened,
-        }
-    }
-}
-
 /// Resolve flags against the file's `[design]` table and the defaults.
 pub fn params(args: &Args, problem: &Problem, j_star: f64) -> Result<Params, CliError> {
     let mut lambda = positive_param("lambda", args.lambda, problem.design.lambda, None)?;
@@ -105,7 +84,7 @@ pub fn params(args: &Args, problem: &Problem, j_star: f64) -> Result<Params, Cli
         epsilon: positive_param("epsilon", args.epsilon, problem.design.epsilon, Some(1e-4))?,
         delta: positive_param("delta", args.delta, problem.design.delta, Some(1e-3))?,
         max_iterations: args.max_iterations,
-        split: args.split.map(Split::from),
+        split: args.split,
     })
 }
 

@@ -60,7 +60,9 @@ pub const FEASIBILITY_TOLERANCE: f64 = 1e-9;
 const MAX_RETRY_NOTES: usize = 10;
 
 /// How the bilinear terms `M'P + PM` and `YM' + MY` are split into convex minus convex.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Split {
     /// The paper's split (Lemma 4): `YM' + MY = [(M+Y)(M+Y)' - (M-Y)(M-Y)'] / 2`.

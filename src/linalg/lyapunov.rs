@@ -535,53 +535,8 @@ fn solve_quasi_triangular(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
             }
         }
         // T Z + Z Tjj' = rhs by back substitution over the row blocks.
-        let tjj = [
-            ts[j0 + j0 * n],
-            if sj == 2 { ts[j0 + (j0 + 1) * n] } else { 0.0 },
-            if sj == 2 { ts[j0 + 1 + j0 * n] } else { 0.0 },
-            if sj == 2 {
-                ts[j0 + 1 + (j0 + 1) * n]
-            } else {
-                0.0
-            },
-        ];
-        for &(i0, si) in bl.iter().rev() {
-            let tii = [
-                ts[i0 + i0 * n],
-                if si == 2 { ts[i0 + (i0 + 1) * n] } else { 0.0 },
-                if si == 2 { ts[i0 + 1 + i0 * n] } else { 0.0 },
-                if si == 2 {
-                    ts[i0 + 1 + (i0 + 1) * n]
-                } else {
-                    0.0
-                },
-            ];
-            // r[b * si + i] = rhs(i0 + i, b)
-            let mut r = [0.0; 4];
-            for b in 0..sj {
-                for i in 0..si {
-                    r[b * si + i] = cols[b * n + i0 + i];
-                }
-            }
-            small_sylvester(&tii, si, &tjj, sj, &mut r, tol)?;
-            for b in 0..sj {
-                for i in 0..si {
-                    cols[b * n + i0 + i] = r[b * si + i];
-                }
-            }
-            // rhs(0..i0, :) -= T(0..i0, ib) Z
-            if i0 > 0 {
-                for b in 0..sj {
-                    for i in 0..si {
-                        let coef = r[b * si + i];
-                        if coef != 0.0 {
-                            let tcol = &ts[(i0 + i) * n..(i0 + i) * n + i0];
-                            axpy(-coef, tcol, &mut cols[b * n..b * n + i0]);
-                        }
-                    }
-                }
-            }
-        }
+        let tjj = diag_block(ts, n, j0, sj);
+        back_substitute(ts, n, &bl, cols, sj, &tjj, tol)?;
     }
     Ok(Mat::from_vec(n, n, y))
 }
@@ -629,54 +584,65 @@ fn solve_quasi_triangular_sym(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
                 }
             }
         }
-        let tjj = [
-            ts[j0 + j0 * n],
-            if sj == 2 { ts[j0 + (j0 + 1) * n] } else { 0.0 },
-            if sj == 2 { ts[j0 + 1 + j0 * n] } else { 0.0 },
-            if sj == 2 {
-                ts[j0 + 1 + (j0 + 1) * n]
-            } else {
-                0.0
-            },
-        ];
+        let tjj = diag_block(ts, n, j0, sj);
         // Back substitution over the row blocks up to and including J.
-        for &(i0, si) in bl[..=jb].iter().rev() {
-            let tii = [
-                ts[i0 + i0 * n],
-                if si == 2 { ts[i0 + (i0 + 1) * n] } else { 0.0 },
-                if si == 2 { ts[i0 + 1 + i0 * n] } else { 0.0 },
-                if si == 2 {
-                    ts[i0 + 1 + (i0 + 1) * n]
-                } else {
-                    0.0
-                },
-            ];
-            let mut r = [0.0; 4];
+        back_substitute(ts, n, &bl[..=jb], cols, sj, &tjj, tol)?;
+    }
+    Ok(Mat::from_vec(n, n, y))
+}
+
+/// The diagonal block of `T` at `i0` (order `si <= 2`), row-major as `[t00, t01, t10, t11]`.
+#[inline]
+fn diag_block(ts: &[f64], n: usize, i0: usize, si: usize) -> [f64; 4] {
+    let at = |i: usize, j: usize| if si == 2 { ts[i + j * n] } else { 0.0 };
+    [
+        ts[i0 + i0 * n],
+        at(i0, i0 + 1),
+        at(i0 + 1, i0),
+        at(i0 + 1, i0 + 1),
+    ]
+}
+
+/// `T Z + Z Tjj' = rhs` for the column block `cols` (`sj` columns of length `n`, overwritten by
+/// `Z`) by back substitution over the row blocks `bl` (last first) of quasi-triangular `T`.
+fn back_substitute(
+    ts: &[f64],
+    n: usize,
+    bl: &[(usize, usize)],
+    cols: &mut [f64],
+    sj: usize,
+    tjj: &[f64; 4],
+    tol: f64,
+) -> Result<(), LinalgError> {
+    for &(i0, si) in bl.iter().rev() {
+        let tii = diag_block(ts, n, i0, si);
+        // r[b * si + i] = rhs(i0 + i, b)
+        let mut r = [0.0; 4];
+        for b in 0..sj {
+            for i in 0..si {
+                r[b * si + i] = cols[b * n + i0 + i];
+            }
+        }
+        small_sylvester(&tii, si, tjj, sj, &mut r, tol)?;
+        for b in 0..sj {
+            for i in 0..si {
+                cols[b * n + i0 + i] = r[b * si + i];
+            }
+        }
+        // rhs(0..i0, :) -= T(0..i0, ib) Z
+        if i0 > 0 {
             for b in 0..sj {
                 for i in 0..si {
-                    r[b * si + i] = cols[b * n + i0 + i];
-                }
-            }
-            small_sylvester(&tii, si, &tjj, sj, &mut r, tol)?;
-            for b in 0..sj {
-                for i in 0..si {
-                    cols[b * n + i0 + i] = r[b * si + i];
-                }
-            }
-            if i0 > 0 {
-                for b in 0..sj {
-                    for i in 0..si {
-                        let coef = r[b * si + i];
-                        if coef != 0.0 {
-                            let tcol = &ts[(i0 + i) * n..(i0 + i) * n + i0];
-                            axpy(-coef, tcol, &mut cols[b * n..b * n + i0]);
-                        }
+                    let coef = r[b * si + i];
+                    if coef != 0.0 {
+                        let tcol = &ts[(i0 + i) * n..(i0 + i) * n + i0];
+                        axpy(-coef, tcol, &mut cols[b * n..b * n + i0]);
                     }
                 }
             }
         }
     }
-    Ok(Mat::from_vec(n, n, y))
+    Ok(())
 }
 
 /// Solve `Tii Z + Z Tjj' = R` (orders `si, sj <= 2`; blocks stored row-major as `[t00, t01, t10,
