@@ -4,14 +4,16 @@
 //! - [`trace_dual`]: Problem 1 exactly, by a scalar dual search over LQR gains (beyond the paper);
 //! - [`trace_sdp`]: Problem 1 by the paper's SDP (Theorem 3, eq. (14), Algorithm 1);
 //! - [`trace_inverse_ccp`]: Problem 2 by the convex-concave procedure (Lemma 4, Algorithm 2);
-//! - [`trace_inverse_gradient`]: Problem 2 by a barrier quasi-Newton method on `K` (beyond the paper).
+//! - [`gradient`]: Problem 2 by a barrier quasi-Newton method on `K` (beyond the paper).
 //!
 //! Every method returns a [`DesignResult`]: the gain, its metrics recomputed from `K` by Lyapunov
 //! solves (never read off solver variables), and the evidence.
 
+pub mod gradient;
 pub mod trace_dual;
 pub mod trace_inverse_ccp;
-pub mod trace_inverse_gradient;
+/// The barrier quasi-Newton method's former path (the module is now [`gradient`]).
+pub use gradient as trace_inverse_gradient;
 pub mod trace_sdp;
 
 use crate::metrics::{AnalysisError, GainMetrics};
