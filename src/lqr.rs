@@ -42,3 +42,67 @@ pub fn lqr(a: &Mat, b: &Mat, q: &Mat, r: &Mat, v: &Mat) -> Result<Lqr, LinalgErr
 pub fn lqr_for(problem: &crate::model::Problem) -> Result<Lqr, LinalgError> {
     lqr(&problem.a, &problem.b, &problem.q, &problem.r, &problem.v)
 }
+
+/// The optimal discrete-time LQ design for `x_{k+1} = A x_k + B u_k` and the stage cost
+/// `x'Qx + 2x'Su + u'Ru`, with its evidence (`docs/discrete-time.md`).
+#[derive(Debug, Clone)]
+pub struct Dlqr {
+    /// Optimal gain in the paper's convention `u = K x`:
+    /// `K* = -(R + B'P*B)^-1 (B'P*A + S')`.
+    pub k: Mat,
+    /// Stabilizing DARE solution `P*`.
+    pub p: Mat,
+    /// Optimal cost `J* = tr(P* V) = E sum_k (x_k'Qx_k + 2x_k'Su_k + u_k'Ru_k)` for
+    /// `x_0 ~ (0, V)`.
+    pub cost: f64,
+    /// Scaled DARE residual of `P*` ([`linalg::dare`] module docs).
+    pub riccati_residual: f64,
+    /// First-order estimate of the relative error of `P*` ([`linalg::Dare::error_estimate`]).
+    pub error_estimate: f64,
+    /// Spectral radius of `A + B K*` (below 1: Schur stable).
+    pub spectral_radius: f64,
+}
+
+/// Solve the discrete-time LQR problem for `(A, B, Q, R)`, the optional cross term `S` (n x m)
+/// and the initial covariance `V`: the DARE
+/// `A'PA - P - (A'PB + S)(R + B'PB)^-1 (B'PA + S') + Q = 0` ([`linalg::dare`]).
+///
+/// `R` itself may be singular, but `R + B'P*B` must be positive definite (otherwise `K*` is a
+/// stationary point of the cost, not its minimiser): a [`LinalgError::NotPositive`] names it.
+pub fn dlqr(
+    a: &Mat,
+    b: &Mat,
+    q: &Mat,
+    r: &Mat,
+    s: Option<&Mat>,
+    v: &Mat,
+) -> Result<Dlqr, LinalgError> {
+    let sol = linalg::dare_with(a, b, q, r, s, &linalg::DareSettings::default())?;
+    linalg::check_square(v, a.nrows(), "V")?;
+    linalg::check_finite(v, "V")?;
+    let rx = linalg::symmetrize(&(r + b.transpose() * &sol.x * b));
+    let ev = linalg::sym_eigenvalues(&rx);
+    if let (Some(&max), Some(&min)) = (ev.first(), ev.last())
+        && !(min > 1e-14 * max.abs())
+    {
+        return Err(LinalgError::NotPositive {
+            what: "R + B'P*B",
+            kind: "",
+            min_eig: min,
+        });
+    }
+    let cost = (&sol.x * v).trace();
+    if !cost.is_finite() {
+        return Err(LinalgError::NonFinite {
+            what: "J* = tr(P* V)",
+        });
+    }
+    Ok(Dlqr {
+        k: -&sol.gain,
+        p: sol.x,
+        cost,
+        riccati_residual: sol.residual,
+        error_estimate: sol.error_estimate,
+        spectral_radius: sol.spectral_radius,
+    })
+}

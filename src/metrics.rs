@@ -214,3 +214,75 @@ pub fn evaluate_with(
         },
     })
 }
+
+// ---------------------------------------------------------------------------------------------
+// Discrete time (`x_{k+1} = A x_k + B u_k`, `u_k = K x_k`; docs/discrete-time.md).
+
+/// Spectral radius (largest eigenvalue modulus) of `m`: the discrete-time stability margin is
+/// `1 - spectral_radius`. `+inf` when the eigenvalues cannot be computed (non-finite entries).
+pub fn spectral_radius(m: &Mat) -> f64 {
+    match linalg::closed_loop_eigenvalues(m) {
+        Some(ev) => ev.iter().map(|&(re, im)| re.hypot(im)).fold(0.0, f64::max),
+        None => f64::INFINITY,
+    }
+}
+
+/// Check that `K` is `m x n`, finite, and that `A + BK` is Schur stable (spectral radius < 1);
+/// returns `(A + BK, spectral radius)`. The discrete twin of [`stabilizing_closed_loop`].
+pub fn schur_stabilizing_closed_loop(
+    a: &Mat,
+    b: &Mat,
+    k: &Mat,
+) -> Result<(Mat, f64), AnalysisError> {
+    if k.nrows() != b.ncols() || k.ncols() != a.nrows() {
+        return Err(AnalysisError::GainShape {
+            expected: format!("{}x{}", b.ncols(), a.nrows()),
+            got: format!("{}x{}", k.nrows(), k.ncols()),
+        });
+    }
+    linalg::check_finite(k, "K")?;
+    let m = closed_loop(a, b, k);
+    let rho = spectral_radius(&m);
+    if !(rho < 1.0) {
+        return Err(LinalgError::NotSchurStable {
+            spectral_radius: rho,
+        }
+        .into());
+    }
+    Ok((m, rho))
+}
+
+/// Discrete LQ cost matrix: `P = M'PM + Q + K'RK + SK + K'S'` for the closed loop `M = A + BK`
+/// and the stage cost `x'Qx + 2x'Su + u'Ru` (`S = 0` when `None`), so that
+/// `J(K) = E sum_k x_k'(Q + SK + K'S' + K'RK)x_k = tr(P V)` for `x_0 ~ (0, V)` (the discrete
+/// eq. (3)).
+pub fn discrete_cost_matrix(
+    m: &Mat,
+    k: &Mat,
+    q: &Mat,
+    r: &Mat,
+    s: Option<&Mat>,
+) -> Result<linalg::Stein, LinalgError> {
+    let mut stage = q + k.transpose() * r * k;
+    if let Some(s) = s {
+        let sk = s * k;
+        stage += &sk + sk.transpose();
+    }
+    linalg::stein_adjoint(m, &linalg::symmetrize(&stage))
+}
+
+/// Discrete observability Gramian: `W = M'WM + C'C`, i.e. `W = sum_k (M^k)' C'C M^k` (the
+/// discrete eq. (5)), so `E sum_k |y_k|^2 = tr(W V)`.
+pub fn discrete_gramian(m: &Mat, c: &Mat) -> Result<linalg::Stein, LinalgError> {
+    linalg::stein_adjoint(m, &(c.transpose() * c))
+}
+
+/// Regularised discrete Gramian of Problem 2: `W_eps = M'W_eps M + C'C + eps I`.
+pub fn discrete_regularized_gramian(
+    m: &Mat,
+    c: &Mat,
+    epsilon: f64,
+) -> Result<linalg::Stein, LinalgError> {
+    let n = m.nrows();
+    linalg::stein_adjoint(m, &(c.transpose() * c + Mat::identity(n, n) * epsilon))
+}

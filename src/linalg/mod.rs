@@ -6,20 +6,28 @@
 //! parallel products and LU/Bunch–Kaufman inverses ([`dense::inverse`], [`dense::matmul`]), singular
 //! values of large matrices, and the Newton iterations of the sign-function solvers.
 //! What no crate provides is written here: the Bartels–Stewart and sign-function Lyapunov solvers
-//! ([`lyapunov`]), the CARE solver ([`riccati`]), the PBH tests ([`pbh`]) and PSD helpers ([`psd`]).
+//! ([`lyapunov`]), the CARE solver ([`riccati`]) and its cross-term wrapper ([`care_cross`]), the
+//! discrete-time Stein ([`stein`]) and DARE ([`dare`]) solvers, the PBH tests ([`pbh`]) and PSD
+//! helpers ([`psd`]).
 
+pub mod care_cross;
+pub mod dare;
 pub mod dense;
 pub mod eig;
 pub mod lyapunov;
 pub mod pbh;
 pub mod psd;
 pub mod riccati;
+pub mod stein;
 
 pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows};
 pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
 pub use lyapunov::{Lyapunov, LyapunovSolver, lyap, lyap_adjoint};
 pub use psd::{min_sym_eigenvalue, sym_sqrt};
+pub use care_cross::care_cross;
+pub use dare::{Dare, DareSettings, dare, dare_cross, dare_with};
 pub use riccati::{Care, CareSettings, care, care_warm, care_with};
+pub use stein::{Stein, SteinSolver, stein, stein_adjoint};
 
 /// Errors of the linear-algebra layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -43,6 +51,9 @@ pub enum LinalgError {
     /// The Lyapunov/Sylvester operator is singular (eigenvalues with `l_i + l_j = 0`).
     #[error("Lyapunov equation is singular: A has eigenvalues l_i, l_j with l_i + l_j ~ 0")]
     LyapunovSingular,
+    /// The Stein operator `X -> M X M' - X` is singular (eigenvalues with `l_i l_j = 1`).
+    #[error("Stein equation is singular: M has eigenvalues l_i, l_j with l_i l_j ~ 1")]
+    SteinSingular,
     /// A matrix that must be invertible is (numerically) singular.
     #[error("{what} is singular to working precision")]
     Singular {
@@ -68,6 +79,12 @@ pub enum LinalgError {
     NotHurwitz {
         /// Largest real part of the eigenvalues.
         max_real: f64,
+    },
+    /// A matrix required to be Schur stable (spectral radius < 1) is not.
+    #[error("closed loop is not Schur stable: spectral radius = {spectral_radius:.6e} >= 1")]
+    NotSchurStable {
+        /// Largest eigenvalue modulus.
+        spectral_radius: f64,
     },
     /// A matrix required to be symmetric is not (relative asymmetry above the tolerance).
     #[error("{what} is not symmetric (relative asymmetry ||M - M'||/||M|| = {asymmetry:.3e})")]
