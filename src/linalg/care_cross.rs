@@ -58,7 +58,13 @@ pub fn care_cross_with(
         return Err(LinalgError::Dimension {
             what: "A, B",
             expected: format!("A {n}x{n}, B {n}x{m}"),
-            got: format!("A {}x{}, B {}x{}", a.nrows(), a.ncols(), b.nrows(), b.ncols()),
+            got: format!(
+                "A {}x{}, B {}x{}",
+                a.nrows(),
+                a.ncols(),
+                b.nrows(),
+                b.ncols()
+            ),
         });
     }
     let a_s = a - b * &rinv_st;

@@ -44,10 +44,15 @@
 //!    is first order: `X^ - X = L^-1(Res(X^))` with `L(N) = M'NM - N`, and for a Schur-stable
 //!    `M` the map `L^-1` is positive, so its norm on symmetric matrices is
 //!    `||Xi||_2` with `M' Xi M - Xi + I = 0` (one more Stein solve; [`Dare::stein_condition`]).
-//!    [`Dare::error_estimate`] is `||Xi||_2 (||Res||_F + 10 n eps s_res) / ||X||_2`, where
-//!    `s_res` is the residual's scale (below): the residual evaluated in floating point is
-//!    uncertain by about that much. A small residual alone does not certify the answer (DAREX
-//!    2.5 at `tau = 1e10`), the estimate does.
+//!    [`Dare::error_estimate`] is `||Xi||_2 (||Res||_F + 4 eps (s_res + ||R_x|| ||K||^2)) /
+//!    ||X||_2`, where `s_res` is the residual's scale (below) and `R_x = R + B'XB`: the residual
+//!    evaluated in floating point is uncertain by about that much (the second term is the
+//!    backward error of the solve with `R_x`). A small residual alone does not certify the answer (DAREX
+//!    2.5 at `tau = 1e10` has a closed-loop pole at `1 - 2.2e-10`), the estimate does. It is a
+//!    normwise estimate, pessimistic for badly scaled problems; the same estimate in the
+//!    coordinates where `X` has unit diagonal (`scaled_error_estimate`) is sharp there (DAREX
+//!    2.3 at `eps = 1e12`: `cond(X) = 1e24`, plain estimate > 1, scaled ~1e-15), and the
+//!    smaller of the two is reported.
 //!
 //! The scaled residual is `||Res||_F / (||A'XA||_F + ||X||_F + ||F'K||_F + ||Q||_F)` with
 //! `F = B'XA + S'`, `K = (R + B'XB)^-1 F`.
@@ -321,9 +326,13 @@ fn doubling_start(
 /// `W^-1 [X1, X2]` by LU with partial pivoting (`faer` for large `W`); `None` if singular.
 fn lu_solve2(w: &Mat, x1: &Mat, x2: &Mat) -> Option<(Mat, Mat)> {
     let n = w.nrows();
-    let rhs = Mat::from_fn(n, 2 * n, |i, j| {
-        if j < n { x1[(i, j)] } else { x2[(i, j - n)] }
-    });
+    let rhs = Mat::from_fn(
+        n,
+        2 * n,
+        |i, j| {
+            if j < n { x1[(i, j)] } else { x2[(i, j - n)] }
+        },
+    );
     let sol = if n > 48 {
         use faer::linalg::solvers::Solve;
         let lu = as_faer(w).partial_piv_lu();
@@ -334,7 +343,10 @@ fn lu_solve2(w: &Mat, x1: &Mat, x2: &Mat) -> Option<(Mat, Mat)> {
     if !super::is_finite(&sol) {
         return None;
     }
-    Some((sol.columns(0, n).into_owned(), sol.columns(n, n).into_owned()))
+    Some((
+        sol.columns(0, n).into_owned(),
+        sol.columns(n, n).into_owned(),
+    ))
 }
 
 /// The structured doubling iteration (module docs, step 3); returns `H_inf` and the steps.
@@ -347,11 +359,12 @@ fn doubling(
     let mut change = f64::INFINITY;
     for k in 1..=max_iterations {
         let w = &eye + matmul(&gk, &hk);
-        let (y1, y2) = lu_solve2(&w, &ak, &gk).ok_or_else(|| LinalgError::NoStabilizingSolution {
-            reason: format!(
-                "the doubling iteration broke down at step {k} (I + G_k H_k is singular)"
-            ),
-        })?;
+        let (y1, y2) =
+            lu_solve2(&w, &ak, &gk).ok_or_else(|| LinalgError::NoStabilizingSolution {
+                reason: format!(
+                    "the doubling iteration broke down at step {k} (I + G_k H_k is singular)"
+                ),
+            })?;
         let akt = ak.transpose();
         let hn = symmetrize(&(&hk + matmul(&akt, &matmul(&hk, &y1))));
         let gn = symmetrize(&(&gk + matmul(&matmul(&ak, &y2), &akt)));
@@ -399,7 +412,11 @@ struct Evaluated {
     residual: f64,
     /// Its scale `||A'XA|| + ||X|| + ||F'K|| + ||Q||`.
     scale: f64,
-    /// `K = (R + B'XB)^-1 (B'XA + S')`.
+    /// `F = B'XA + S'`.
+    f: Mat,
+    /// `R + B'XB`.
+    rx: Mat,
+    /// `K = (R + B'XB)^-1 F`.
     k: Mat,
     /// `M = A - B K`.
     m: Mat,
@@ -411,7 +428,7 @@ fn evaluate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: &Mat, x: &Mat) -> Option<Eval
     let xb = matmul(x, b);
     let f = matmul(&b.transpose(), &xa) + s.transpose();
     let rx = symmetrize(&(r + matmul(&b.transpose(), &xb)));
-    let k = rx.lu().solve(&f)?;
+    let k = rx.clone().lu().solve(&f)?;
     if !super::is_finite(&k) {
         return None;
     }
@@ -428,9 +445,66 @@ fn evaluate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: &Mat, x: &Mat) -> Option<Eval
         res,
         residual,
         scale,
+        f,
+        rx,
         k,
         m,
     })
+}
+
+/// `num / den` for an error estimate: 0 when nothing is uncertain, `inf` when `den` is 0.
+fn relative(num: f64, den: f64) -> f64 {
+    if num == 0.0 {
+        0.0
+    } else if den > 0.0 {
+        num / den
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// The error estimate of step 5 in the coordinates `x = D z`, `D = diag(x_ii^-1/2)`, where
+/// `D X D` has unit diagonal (module docs): `D (X^ - X) D = L~^-1(D Res D)` for the Stein operator
+/// of `D^-1 M D`, whose `Xi~ = D Y D` with `M'YM - Y + D^-2 = 0` (the same factorisation), and
+/// the residual's rounding uncertainty is componentwise, `4 eps D T D` with
+/// `T = |A'||X||A| + |X| + |F'||K| + |K'||R_x||K| + |Q|`. Mapped back, `||X^ - X||_2 <= ||D^-1||_2^2
+/// ||D (X^ - X) D||_2`. For badly scaled problems (DAREX 2.3: `X = diag(1, 1 + eps^2)`) this is
+/// sharp where the plain estimate is not. `None` if `X` has no positive diagonal.
+fn scaled_error_estimate(
+    a: &Mat,
+    x: &Mat,
+    q: &Mat,
+    ev: &Evaluated,
+    solver: &SteinSolver,
+) -> Option<f64> {
+    let n = x.nrows();
+    let dmax = (0..n).map(|i| x[(i, i)].abs()).fold(0.0, f64::max);
+    if !(dmax > 0.0 && dmax.is_finite()) {
+        return None;
+    }
+    // d_i = x_ii^-1/2, floored at eps max x_ii.
+    let d: Vec<f64> = (0..n)
+        .map(|i| 1.0 / x[(i, i)].abs().max(f64::EPSILON * dmax).sqrt())
+        .collect();
+    let dinv2 = d.iter().map(|v| 1.0 / (v * v)).fold(0.0, f64::max);
+    let scale = |m: &Mat| Mat::from_fn(n, n, |i, j| d[i] * m[(i, j)] * d[j]);
+    let y = solver
+        .solve(&Mat::from_diagonal(&crate::Vector::from_iterator(
+            n,
+            d.iter().map(|v| 1.0 / (v * v)),
+        )))
+        .ok()?;
+    let xi = super::spectral_norm(&scale(&y.x));
+    let abs = |m: &Mat| m.abs();
+    let aa = abs(a);
+    let t = matmul(&aa.transpose(), &matmul(&abs(x), &aa))
+        + abs(x)
+        + matmul(&abs(&ev.f).transpose(), &abs(&ev.k))
+        + matmul(&abs(&ev.k).transpose(), &matmul(&abs(&ev.rx), &abs(&ev.k)))
+        + abs(q);
+    let floor = 4.0 * f64::EPSILON * scale(&t).norm();
+    let num = xi * (scale(&ev.res).norm() + floor) * dinv2;
+    Some(relative(num, super::spectral_norm(x)))
 }
 
 /// Newton refinement (module docs, step 4) and certification (step 5) on the scaled data.
@@ -517,25 +591,25 @@ fn refine_and_certify(
             ),
         });
     }
-    let xi = solver
-        .solve(&Mat::identity(n, n))
-        .map_err(|_| LinalgError::NoStabilizingSolution {
-            reason: format!(
-                "the closed loop has eigenvalues on the unit circle to working precision \
+    let xi =
+        solver
+            .solve(&Mat::identity(n, n))
+            .map_err(|_| LinalgError::NoStabilizingSolution {
+                reason: format!(
+                    "the closed loop has eigenvalues on the unit circle to working precision \
                  (spectral radius {spectral_radius:.17})"
-            ),
-        })?;
+                ),
+            })?;
     let stein_condition = super::spectral_norm(&xi.x);
     let xnorm = super::spectral_norm(&x);
-    let numerator =
-        stein_condition * (ev.res.norm() + 10.0 * n as f64 * f64::EPSILON * ev.scale);
-    let error_estimate = if numerator == 0.0 {
-        0.0
-    } else if xnorm > 0.0 {
-        numerator / xnorm
-    } else {
-        f64::INFINITY
-    };
+    // The computed F'K carries the solve's backward error in R + B'XB: K'(delta R_x)K.
+    let solve_floor = super::spectral_norm(&ev.rx) * ev.k.norm_squared();
+    let plain = relative(
+        stein_condition * (ev.res.norm() + 4.0 * f64::EPSILON * (ev.scale + solve_floor)),
+        xnorm,
+    );
+    let scaled = scaled_error_estimate(a, &x, q, &ev, &solver).unwrap_or(f64::INFINITY);
+    let error_estimate = plain.min(scaled);
     if !(error_estimate < 1.0) {
         return Err(LinalgError::NoStabilizingSolution {
             reason: format!(

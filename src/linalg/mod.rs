@@ -20,12 +20,12 @@ pub mod psd;
 pub mod riccati;
 pub mod stein;
 
+pub use care_cross::care_cross;
+pub use dare::{Dare, DareSettings, dare, dare_cross, dare_with};
 pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows};
 pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
 pub use lyapunov::{Lyapunov, LyapunovSolver, lyap, lyap_adjoint};
 pub use psd::{min_sym_eigenvalue, sym_sqrt};
-pub use care_cross::care_cross;
-pub use dare::{Dare, DareSettings, dare, dare_cross, dare_with};
 pub use riccati::{Care, CareSettings, care, care_warm, care_with};
 pub use stein::{Stein, SteinSolver, stein, stein_adjoint};
 

@@ -19,7 +19,8 @@
 //! decomposition dominates (it is unblocked in `nalgebra`: ~0.3 s at n = 500).
 //!
 //! The operator `X -> M X M' - X` is singular exactly when `M` has eigenvalues with
-//! `l_i l_j = 1`; such a pivot (below `64 eps max(1, max|T_ij|^2)`) is the typed error
+//! `l_i l_j = 1`; such a pivot (below `64 eps` times the largest entry of the small system) is
+//! the typed error
 //! [`LinalgError::SteinSingular`]. Every solution carries its relative residual, recomputed from
 //! `M`, like [`super::Lyapunov`].
 //!
@@ -164,11 +165,7 @@ impl SteinSolver {
         let mm = super::dense::matmul;
         let u = &self.u;
         let f = mm(&mm(&u.transpose(), q), u);
-        let f = if symmetric {
-            super::symmetrize(&f)
-        } else {
-            f
-        };
+        let f = if symmetric { super::symmetrize(&f) } else { f };
         let y = solve_quasi_triangular(&self.t, &f)?;
         let uy = mm(u, &y);
         let x = if symmetric {
@@ -259,8 +256,6 @@ fn solve_quasi_triangular(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
     let n = t.nrows();
     let bl = blocks(t);
     let ts = t.as_slice();
-    let tmax = t.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let tol = 64.0 * f64::EPSILON * tmax.powi(2).max(1.0);
     // `y` holds the right-hand side -F and is overwritten by the solution.
     let mut y: Vec<f64> = f.as_slice().iter().map(|v| -v).collect();
     let mut g = vec![0.0; 2 * n];
@@ -307,7 +302,7 @@ fn solve_quasi_triangular(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
                     r[b * si + i] = cols[b * n + i0 + i];
                 }
             }
-            small_stein(&tii, si, &tjj, sj, &mut r, tol)?;
+            small_stein(&tii, si, &tjj, sj, &mut r)?;
             for b in 0..sj {
                 for i in 0..si {
                     cols[b * n + i0 + i] = r[b * si + i];
@@ -343,15 +338,17 @@ fn solve_quasi_triangular(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
 
 /// Solve `Tii Z Tjj' - Z = R` (orders `si, sj <= 2`; blocks row-major as `[t00, t01, t10, t11]`,
 /// `R`/`Z` as `vec` in `r`) through `(Tjj (x) Tii - I) vec(Z) = vec(R)`, by Gaussian elimination
-/// with complete pivoting.
+/// with complete pivoting. A pivot below `64 eps` times the largest entry of the system (as
+/// LAPACK's `dlasy2`) means `l_i l_j ~ 1`: [`LinalgError::SteinSingular`].
 fn small_stein(
     tii: &[f64; 4],
     si: usize,
     tjj: &[f64; 4],
     sj: usize,
     r: &mut [f64; 4],
-    tol: f64,
 ) -> Result<(), LinalgError> {
+    let amax = |t: &[f64; 4]| t.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let tol = 64.0 * f64::EPSILON * (amax(tii) * amax(tjj)).max(1.0);
     if si == 1 && sj == 1 {
         let d = tii[0] * tjj[0] - 1.0;
         if !(d.abs() > tol) {
@@ -431,7 +428,8 @@ mod tests {
     fn mixed(n: usize, seed: f64) -> Mat {
         Mat::from_fn(n, n, |i, j| {
             let (x, y) = (i as f64, j as f64);
-            0.25 * (seed * x + 0.7 * y).sin() + if i == j { 0.3 } else { 0.0 }
+            0.25 * (seed * x + 0.7 * y).sin()
+                + if i == j { 0.3 } else { 0.0 }
                 + if j == i + 1 { 0.4 } else { 0.0 }
                 - if i == j + 1 { 0.4 } else { 0.0 }
         }) / 1.5
@@ -452,7 +450,14 @@ mod tests {
 
     #[test]
     fn forward_and_adjoint_residuals_with_complex_blocks() {
-        for (n, seed) in [(1usize, 1.0), (2, 2.0), (5, 3.0), (9, 4.0), (17, 5.0), (40, 6.0)] {
+        for (n, seed) in [
+            (1usize, 1.0),
+            (2, 2.0),
+            (5, 3.0),
+            (9, 4.0),
+            (17, 5.0),
+            (40, 6.0),
+        ] {
             let m = mixed(n, seed);
             let s = SteinSolver::new(&m).unwrap();
             let q_gen = Mat::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
@@ -466,7 +471,10 @@ mod tests {
                 let ra = stein_residual(&m.transpose(), &xa.x, q);
                 assert!(ra < 1e-14, "n = {n}: adjoint {ra:.2e}");
             }
-            assert_eq!(stein(&m, &q_sym).unwrap().x, stein(&m, &q_sym).unwrap().x.transpose());
+            assert_eq!(
+                stein(&m, &q_sym).unwrap().x,
+                stein(&m, &q_sym).unwrap().x.transpose()
+            );
         }
     }
 
@@ -475,7 +483,10 @@ mod tests {
         let n = 11;
         let m = mixed(n, 1.3) * 1.8; // some eigenvalues outside the unit disc
         let (fwd, adj) = SteinSolver::pair(&m).unwrap();
-        assert!(blocks(&fwd.t).iter().any(|&(_, s)| s == 2), "no complex pair");
+        assert!(
+            blocks(&fwd.t).iter().any(|&(_, s)| s == 2),
+            "no complex pair"
+        );
         assert_eq!(fwd.spectral_radius(), adj.spectral_radius());
         let q = Mat::from_fn(n, n, |i, j| 1.0 / (1.0 + (i + j) as f64));
         let xf = fwd.solve(&q).unwrap().x;
