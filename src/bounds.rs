@@ -31,11 +31,22 @@
 //! ([`Bounds::theorem2_alpha_statement`]) for comparison only.
 
 use crate::Mat;
+use crate::design::{DesignResult, Objective};
 use crate::linalg::{self, LinalgError};
 use crate::lqr::Lqr;
 use crate::metrics::{self, AnalysisError};
 use crate::model::{ModelError, Problem};
+use crate::verdict::{RESIDUAL_LIMIT, Reason, Verdict};
 use serde::Serialize;
+
+/// Relative slack allowed when checking a bound on a designed gain (the solvers' tolerance).
+pub const BOUND_TOLERANCE: f64 = 1e-7;
+
+/// Relative tolerance of Proposition 3's comparisons in [`certify`] (rounding of the Gramians).
+pub const CERTIFY_TOLERANCE: f64 = 1e-9;
+
+/// Most sensor subsets [`nonempty_subsets`] lists for a certificate by default.
+pub const MAX_SUBSETS: usize = 100_000;
 
 /// Errors of the bounds layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -377,6 +388,116 @@ impl Bounds {
     }
 }
 
+impl Bounds {
+    /// Certified when the constants rest on good numbers: the Lyapunov solves behind them and
+    /// the nominal Riccati solution within [`RESIDUAL_LIMIT`].
+    pub fn verdict(&self, nominal: &Lqr) -> Verdict {
+        let mut reasons = Vec::new();
+        if !(self.lyapunov_residual <= RESIDUAL_LIMIT) {
+            reasons.push(Reason::LyapunovResidual {
+                value: self.lyapunov_residual,
+            });
+        }
+        if !(nominal.riccati_residual <= RESIDUAL_LIMIT) {
+            reasons.push(Reason::RiccatiResidual {
+                value: nominal.riccati_residual,
+            });
+        }
+        Verdict::from_reasons(reasons)
+    }
+
+    /// Check Section III's limits on a designed gain: Lemma 1 (`||K - K*|| <= f`) and Theorem 2
+    /// (`tr(W V) >=` item 1's bound for Problem 1; `T <=` item 2's and Proposition 1's bounds for
+    /// Problem 2), at `max(lambda, excess)` (the bounds hold for every gain whose excess is at most
+    /// the `lambda` they are evaluated at), to the relative tolerance [`BOUND_TOLERANCE`].
+    /// `problem` and `nominal` are the ones the bounds and the design were computed for.
+    pub fn check(&self, problem: &Problem, nominal: &Lqr, design: &DesignResult) -> BoundsCheck {
+        let k = &design.metrics.k;
+        let excess = lq_excess(problem, nominal, k).unwrap_or(design.metrics.lq_excess);
+        let lam = design.lambda.max(excess);
+        let at = self.at(lam);
+        let dist = linalg::spectral_norm(&(k - &nominal.k));
+        let lemma1_holds = dist <= at.f * (1.0 + BOUND_TOLERANCE);
+        let (value, bound_holds) = match design.objective {
+            Objective::Trace => {
+                let v = design.metrics.trace_wv;
+                (Some(v), v >= at.trace_lower_bound * (1.0 - BOUND_TOLERANCE))
+            }
+            Objective::TraceInverse => match trace_inverse_of(problem, k, self.epsilon) {
+                Some(t) => {
+                    let thm = at
+                        .trace_inverse_upper_bound
+                        .is_none_or(|b| t <= b * (1.0 + BOUND_TOLERANCE));
+                    let prop = t <= at.proposition1_bound * (1.0 + BOUND_TOLERANCE);
+                    (Some(t), thm && prop)
+                }
+                None => (None, false),
+            },
+        };
+        let mut reasons = Vec::new();
+        if !lemma1_holds {
+            reasons.push(Reason::Check {
+                what: format!(
+                    "Lemma 1 violated on the designed gain: ||K - K*|| = {dist:e} > f = {:e}",
+                    at.f
+                ),
+            });
+        }
+        if !bound_holds {
+            reasons.push(Reason::Check {
+                what: "a Section III bound is violated on the designed gain".into(),
+            });
+        }
+        BoundsCheck {
+            value,
+            lq_excess: excess,
+            gain_distance: dist,
+            checked_lambda: lam,
+            lemma1_holds,
+            bound_holds,
+            reasons,
+        }
+    }
+}
+
+/// `T = tr(W_eps^-1 V^-1)` for `K`, recomputed by a Lyapunov solve (`None` when `K` does not
+/// stabilize or `W_eps` is singular).
+pub fn trace_inverse_of(problem: &Problem, k: &Mat, epsilon: f64) -> Option<f64> {
+    let (m, _) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k).ok()?;
+    let we = metrics::regularized_gramian(&m, &problem.c, epsilon).ok()?;
+    metrics::trace_inverse(&linalg::symmetrize(&we.x), &problem.v)
+}
+
+/// Section III's limits checked on one designed gain ([`Bounds::check`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundsCheck {
+    /// The objective at the designed `K`: `J_1 = tr(W V)` or `T = tr(W_eps^-1 V^-1)`
+    /// (`None` when `T` could not be recomputed).
+    pub value: Option<f64>,
+    /// `tr((P - P*) V)` of the designed `K`, without cancellation.
+    pub lq_excess: f64,
+    /// `||K - K*||`.
+    pub gain_distance: f64,
+    /// The `lambda` the bounds were checked at: `max(lambda, excess)`.
+    pub checked_lambda: f64,
+    /// Lemma 1 holds on the designed gain.
+    pub lemma1_holds: bool,
+    /// Theorem 2 / Proposition 1 hold on the designed gain.
+    pub bound_holds: bool,
+    /// What failed (empty when both hold).
+    pub reasons: Vec<Reason>,
+}
+
+impl BoundsCheck {
+    /// The design's verdict with these checks added: certified when the design is and both
+    /// Lemma 1 and the bound hold.
+    pub fn verdict(&self, design: &DesignResult) -> Verdict {
+        let mut reasons = design.verdict().reasons().to_vec();
+        reasons.extend(self.reasons.iter().cloned());
+        Verdict::from_reasons(reasons)
+    }
+}
+
 /// Theorem 2, item 2: with `a = alpha f` and `b = 1 - beta f`, the bound is finite exactly while
 /// `a < b` (which implies `b > 0`), i.e. `f < f* = 1 / (alpha + beta)`; `lambda* = f^-1(f*)`.
 pub fn theorem2_f_star(alpha: f64, beta: f64) -> f64 {
@@ -435,6 +556,32 @@ pub struct Certificate {
     pub subsets: Vec<SubsetCheck>,
     /// `true` when every inequality holds for every subset.
     pub holds: bool,
+}
+
+impl Certificate {
+    /// Certified when every inequality holds on trustworthy numbers: the nominal Riccati residual
+    /// and every Gramian's Lyapunov residual within [`RESIDUAL_LIMIT`].
+    pub fn verdict(&self, nominal: &Lqr) -> Verdict {
+        let mut reasons = Vec::new();
+        if !self.holds {
+            reasons.push(Reason::Check {
+                what: "a Proposition 3 inequality fails for a sensor subset".into(),
+            });
+        }
+        if !(nominal.riccati_residual <= RESIDUAL_LIMIT) {
+            reasons.push(Reason::RiccatiResidual {
+                value: nominal.riccati_residual,
+            });
+        }
+        let worst = std::iter::once(&self.superset)
+            .chain(self.subsets.iter().map(|s| &s.metrics))
+            .map(|m| m.lyapunov_residual)
+            .fold(0.0, |a: f64, r| if r.is_nan() { r } else { a.max(r) });
+        if !(worst <= RESIDUAL_LIMIT) {
+            reasons.push(Reason::LyapunovResidual { value: worst });
+        }
+        Verdict::from_reasons(reasons)
+    }
 }
 
 /// All nonempty subsets of `0..p` with at most `max_size` elements (0-based, in lexicographic
@@ -564,8 +711,5 @@ pub fn certify(
 /// identity `(A+BK)' P~ + P~ (A+BK) + K~' R K~ = 0`, `K~ = K - K*`.
 pub fn lq_excess(problem: &Problem, nominal: &Lqr, k: &Mat) -> Result<f64, BoundsError> {
     let (m, _) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
-    let kt = k - &nominal.k;
-    let rhs = linalg::symmetrize(&(kt.transpose() * &problem.r * &kt));
-    let pt = linalg::lyap_adjoint(&m, &rhs)?;
-    Ok((&pt.x * &problem.v).trace())
+    Ok(metrics::lq_excess_of(&m, k, &nominal.k, &problem.r, &problem.v)?.0)
 }

@@ -7,10 +7,34 @@
 //! observability Gramian `W` is made as small as possible: Problem 1 minimises `tr(W V)`,
 //! Problem 2 maximises `tr(W_eps^-1 V^-1)`.
 //!
+//! The front door is [`design::solve`]: a [`design::DesignSpec`] (objective, method, `lambda`,
+//! `epsilon`, limits; one set of documented defaults) in, a [`design::DesignResult`] with its
+//! evidence out, and [`design::DesignResult::verdict`] says whether it is certified. Every
+//! interface (the CLI in [`cli`], the Python package, the [`sweep`] engine) calls it.
+//!
+//! ```
+//! use advobs::design::{self, DesignSpec, Objective};
+//! use advobs::model::Problem;
+//!
+//! let problem = Problem::load("examples/intuitive.toml").unwrap();
+//! let spec = DesignSpec {
+//!     objective: Objective::TraceInverse, // Problem 2, by Algorithm 2 (the default method)
+//!     lambda: Some(0.01),
+//!     ..DesignSpec::for_problem(&problem)
+//! };
+//! let r = design::solve(&problem, &spec).unwrap();
+//! assert!(r.verdict().is_certified());
+//! assert!(r.constraint_slack >= 0.0);
+//! ```
+//!
 //! Layers (each depends only on the ones above it):
 //! - [`linalg`]: dense matrix equations (Lyapunov, CARE, PSD square roots, eigenvalues);
 //! - [`model`]: the plant, the adversary and the weights, validated once (problem files);
-//! - [`lqr`], [`metrics`]: the nominal design and the paper's Gramian metrics.
+//! - [`lqr`], [`metrics`]: the nominal design and the paper's Gramian metrics; [`verdict`]: the
+//!   certification rule;
+//! - [`bounds`]: Section III's limits; [`design`]: Problems 1 and 2 ([`sdp`] models their LMIs);
+//! - [`adversary`]: the adversary's observer and the noisy simulation; [`sweep`]: `lambda` sweeps;
+//! - [`report`]: tables, figures and reports; [`cli`]: the command line.
 #![forbid(unsafe_code)]
 // `!(x < tol)` is used on purpose throughout: unlike `x >= tol` it is also true for NaN, so a
 // NaN residual or eigenvalue fails a check instead of passing it.
@@ -27,6 +51,8 @@ pub mod metrics;
 pub mod model;
 pub mod report;
 pub mod sdp;
+pub mod sweep;
+pub mod verdict;
 
 /// Dense real matrix used throughout the crate (column-major, `nalgebra`).
 pub type Mat = nalgebra::DMatrix<f64>;

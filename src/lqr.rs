@@ -1,4 +1,4 @@
-//! The nominal LQR design: `P*` from the ARE (eq. 10), `K* = -R^-1 B' P*` (eq. 9), `J* = tr(P* V)`.
+//! The nominal LQR design (eq. (6), `eq:realARE`): `P*` from the ARE, `K* = -R^-1 B' P*`, `J* = tr(P* V)`.
 
 use crate::Mat;
 use crate::linalg::{self, LinalgError};

@@ -6,6 +6,7 @@ use crate::Mat;
 use crate::linalg::{self, LinalgError, Lyapunov};
 use crate::lqr::Lqr;
 use crate::model::Problem;
+use crate::verdict::{RESIDUAL_LIMIT, Reason, Verdict};
 use serde::Serialize;
 
 /// Errors of the analysis layer.
@@ -55,21 +56,31 @@ pub fn stabilizing_closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Result<(Mat, f64), 
     Ok((m, max_real))
 }
 
-/// `P` of eq. (3): `(A+BK)'P + P(A+BK) + Q + K'RK = 0` (so `J_s(K) = tr(P V)`, eq. 2).
-pub fn cost_matrix(m: &Mat, k: &Mat, q: &Mat, r: &Mat) -> Result<Lyapunov, LinalgError> {
-    let rhs = linalg::symmetrize(&(q + k.transpose() * r * k));
-    linalg::lyap_adjoint(m, &rhs)
+/// The right side `Q + K'RK` of the cost equation (3) (`eq:LE`).
+pub fn cost_rhs(k: &Mat, q: &Mat, r: &Mat) -> Mat {
+    linalg::symmetrize(&(q + k.transpose() * r * k))
 }
 
-/// Observability Gramian of eq. (5): `(A+BK)'W + W(A+BK) + C'C = 0`.
+/// The right side `C'C + eps I` of Problem 2's regularised Gramian equation (`eps = 0`: the
+/// Gramian equation (5), `eq:lyapW`).
+pub fn gramian_rhs(c: &Mat, epsilon: f64) -> Mat {
+    let n = c.ncols();
+    c.transpose() * c + Mat::identity(n, n) * epsilon
+}
+
+/// `P` of eq. (3) (`eq:LE`): `(A+BK)'P + P(A+BK) + Q + K'RK = 0` (so `J_s(K) = tr(P V)`, eq. 2).
+pub fn cost_matrix(m: &Mat, k: &Mat, q: &Mat, r: &Mat) -> Result<Lyapunov, LinalgError> {
+    linalg::lyap_adjoint(m, &cost_rhs(k, q, r))
+}
+
+/// Observability Gramian of eq. (5) (`eq:lyapW`): `(A+BK)'W + W(A+BK) + C'C = 0`.
 pub fn gramian(m: &Mat, c: &Mat) -> Result<Lyapunov, LinalgError> {
-    linalg::lyap_adjoint(m, &(c.transpose() * c))
+    linalg::lyap_adjoint(m, &gramian_rhs(c, 0.0))
 }
 
 /// Regularised Gramian of Problem 2: `(A+BK)'W_eps + W_eps(A+BK) + C'C + eps I = 0`.
 pub fn regularized_gramian(m: &Mat, c: &Mat, epsilon: f64) -> Result<Lyapunov, LinalgError> {
-    let n = m.nrows();
-    linalg::lyap_adjoint(m, &(c.transpose() * c + Mat::identity(n, n) * epsilon))
+    linalg::lyap_adjoint(m, &gramian_rhs(c, epsilon))
 }
 
 /// `tr(W^-1 V^-1)`, or `None` when `W` is numerically singular (the pair is unobservable).
@@ -105,7 +116,8 @@ pub struct GainMetrics {
     pub lq_cost: f64,
     /// `J* = tr(P* V)`.
     pub lq_cost_optimal: f64,
-    /// `tr((P - P*) V)`, the left side of the performance constraint.
+    /// `tr((P - P*) V)`, the left side of the performance constraint, computed without
+    /// cancellation ([`lq_excess_of`]).
     pub lq_excess: f64,
     /// `J_o1 = tr(W V)` (eq. 4).
     #[serde(rename = "trace_WV")]
@@ -148,6 +160,57 @@ pub struct Evidence {
     pub max_real_closed_loop_eigenvalue: f64,
 }
 
+impl Evidence {
+    /// The checks of [`crate::verdict`] that this evidence fails (empty: it passes): residuals
+    /// at most [`crate::verdict::RESIDUAL_LIMIT`], a strictly stable closed loop. NaN fails.
+    pub fn check(&self) -> Vec<Reason> {
+        let mut reasons = Vec::new();
+        if !(self.riccati_residual <= RESIDUAL_LIMIT) {
+            reasons.push(Reason::RiccatiResidual {
+                value: self.riccati_residual,
+            });
+        }
+        if !(self.lyapunov_residual <= RESIDUAL_LIMIT) {
+            reasons.push(Reason::LyapunovResidual {
+                value: self.lyapunov_residual,
+            });
+        }
+        if !(self.max_real_closed_loop_eigenvalue < 0.0) {
+            reasons.push(Reason::Unstable {
+                margin: self.max_real_closed_loop_eigenvalue,
+            });
+        }
+        reasons
+    }
+
+    /// The verdict of this evidence alone (no solver status involved: the nominal design).
+    pub fn verdict(&self) -> Verdict {
+        Verdict::from_reasons(self.check())
+    }
+}
+
+/// The right side `K~' R K~` (`K~ = K - K*`) of Lemma 1's identity
+/// `(A+BK)' P~ + P~ (A+BK) + K~' R K~ = 0`, whose solution is `P~ = P_K - P*`.
+pub fn lemma1_rhs(k: &Mat, k_star: &Mat, r: &Mat) -> Mat {
+    let kt = k - k_star;
+    linalg::symmetrize(&(kt.transpose() * r * &kt))
+}
+
+/// `tr((P_K - P*) V)` for a gain `k` with Hurwitz closed loop `m = A + BK`, without cancellation:
+/// `P~ = P_K - P*` from Lemma 1's identity ([`lemma1_rhs`]) directly (the difference
+/// `tr(P_K V) - J*` loses the digits the two share). Returns the excess and the Lyapunov solve
+/// (for its residual).
+pub fn lq_excess_of(
+    m: &Mat,
+    k: &Mat,
+    k_star: &Mat,
+    r: &Mat,
+    v: &Mat,
+) -> Result<(f64, Lyapunov), LinalgError> {
+    let pt = linalg::lyap_adjoint(m, &lemma1_rhs(k, k_star, r))?;
+    Ok(((&pt.x * v).trace(), pt))
+}
+
 fn serialize_pairs<S: serde::Serializer>(v: &[(f64, f64)], s: S) -> Result<S::Ok, S::Error> {
     use serde::ser::SerializeSeq;
     let mut seq = s.serialize_seq(Some(v.len()))?;
@@ -176,14 +239,18 @@ pub fn evaluate_with(
     c: &Mat,
 ) -> Result<GainMetrics, AnalysisError> {
     let (m, max_real) = stabilizing_closed_loop(&problem.a, &problem.b, k)?;
-    let p = cost_matrix(&m, k, &problem.q, &problem.r)?;
-    let w = gramian(&m, c)?;
+    // One factorisation of A + BK for the four equations (P, W, P~, W_eps).
+    let solver = linalg::LyapunovSolver::adjoint(&m)?;
+    let p = solver.solve(&cost_rhs(k, &problem.q, &problem.r))?;
+    let w = solver.solve(&gramian_rhs(c, 0.0))?;
     let v = &problem.v;
     let lq_cost = (&p.x * v).trace();
-    let mut lyap_res = p.residual.max(w.residual);
+    let pt = solver.solve(&lemma1_rhs(k, &lqr.k, &problem.r))?;
+    let lq_excess = (&pt.x * v).trace();
+    let mut lyap_res = p.residual.max(w.residual).max(pt.residual);
     let trace_weps_inv_vinv = match epsilon {
         Some(eps) => {
-            let we = regularized_gramian(&m, c, eps)?;
+            let we = solver.solve(&gramian_rhs(c, eps))?;
             lyap_res = lyap_res.max(we.residual);
             trace_inverse(&we.x, v)
         }
@@ -195,7 +262,7 @@ pub fn evaluate_with(
         k: k.clone(),
         closed_loop_eigenvalues: linalg::closed_loop_eigenvalues(&m).unwrap_or_default(),
         closed_loop: m,
-        lq_excess: lq_cost - lqr.cost,
+        lq_excess,
         lq_cost,
         lq_cost_optimal: lqr.cost,
         trace_wv: (&w.x * v).trace(),

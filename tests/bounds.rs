@@ -3,14 +3,13 @@
 //! Independent checks: closed forms for a scalar system (every constant, the exact feasible set
 //! and the exact optima of both problems), random stabilizing gains near `K*` (each feasible for
 //! its own excess, so no solver is involved), the designed gains of Problem 1 (dual method) and
-//! Problem 2 (whatever `advobs::cli::design::solve` offers: gradient or CCP) on 200 random
+//! Problem 2 (whatever `advobs::design::solve_with` offers: gradient or CCP) on 200 random
 //! systems and on both examples, the additivity of Gramians over sensor rows (Proposition 3), a
 //! bisection for `lambda*`, and the asymptotic slopes of `f`.
 
 use advobs::Mat;
 use advobs::bounds::{self, Bounds};
-use advobs::cli::design::{Params, solve};
-use advobs::design::{Method, Objective};
+use advobs::design::{DesignSpec, Method, Objective, solve_with};
 use advobs::linalg;
 use advobs::lqr::{Lqr, lqr_for};
 use advobs::metrics;
@@ -122,16 +121,16 @@ fn problem2_with(
     methods: &[Method],
 ) -> Option<(Method, Mat)> {
     for &method in methods {
-        let params = Params {
-            lambda,
+        let spec = DesignSpec {
+            objective: Objective::TraceInverse,
+            method: Some(method),
+            lambda: Some(lambda),
             epsilon: eps,
-            delta: 1e-3,
-            max_iterations: None,
-            split: None,
+            ..DesignSpec::default()
         };
-        match solve(p, l, Objective::TraceInverse, Some(method), params) {
+        match solve_with(p, l, &spec, &mut |_| {}) {
             Ok(r) => return Some((method, r.metrics.k)),
-            Err(advobs::cli::CliError::Input(_)) => continue, // method not available
+            Err(e) if e.is_input_error() => continue, // method not available
             Err(e) => panic!("Problem 2 ({method:?}) failed at lambda = {lambda}: {e}"),
         }
     }
@@ -139,14 +138,14 @@ fn problem2_with(
 }
 
 fn problem1(p: &Problem, l: &Lqr, lambda: f64, eps: f64) -> (Mat, f64) {
-    let params = Params {
-        lambda,
+    let spec = DesignSpec {
+        objective: Objective::Trace,
+        method: Some(Method::Dual),
+        lambda: Some(lambda),
         epsilon: eps,
-        delta: 1e-3,
-        max_iterations: None,
-        split: None,
+        ..DesignSpec::default()
     };
-    let r = solve(p, l, Objective::Trace, Some(Method::Dual), params).unwrap();
+    let r = solve_with(p, l, &spec, &mut |_| {}).unwrap();
     (r.metrics.k, r.metrics.trace_wv)
 }
 

@@ -3,12 +3,14 @@
 //! is reported and does not stop a sweep.
 
 use advobs::bounds::Bounds;
-use advobs::cli::sweep::{self, SweepObjective, SweepReport};
-use advobs::design::Method;
+use advobs::cli::sweep::write_outputs;
+use advobs::design::{DesignSpec, Method};
 use advobs::lqr::lqr_for;
 use advobs::model::Problem;
+use advobs::report::figures;
 use advobs::report::plot;
-use indicatif::ProgressBar;
+use advobs::sweep::{self, SweepObjective, SweepReport, SweepSpec};
+use advobs::verdict::Certification;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -316,34 +318,24 @@ fn a_failed_point_is_reported_and_does_not_stop_the_sweep() {
     let l = lqr_for(&p).unwrap();
     let b = Bounds::new(&p, &l, 1e-4).unwrap();
     let lambdas = sweep::lambda_grid(1e-3, 1.0, 4, true);
-    let base = advobs::cli::design::Params {
-        lambda: 1e-3,
-        epsilon: 1e-4,
-        delta: 1e-3,
-        max_iterations: None,
-        split: None,
+    let spec = SweepSpec {
+        objective: SweepObjective::Trace,
+        trace_method: Method::Ccp,
+        trace_inverse_method: Method::Ccp,
+        lambdas,
+        design: DesignSpec::default(),
     };
-    let points = sweep::run_sweep(
-        &p,
-        &l,
-        &b,
-        SweepObjective::Trace,
-        Method::Ccp,
-        Method::Ccp,
-        &lambdas,
-        base,
-        &ProgressBar::hidden(),
-    );
+    let points = sweep::run_points(&p, &l, &b, &spec, &|| {});
     assert_eq!(points.len(), 4);
     for pt in &points {
-        assert_eq!(pt.status, "failed");
+        assert_eq!(pt.status, Certification::Failed);
         let o = pt.trace.as_ref().unwrap();
         assert!(o.message.as_deref().unwrap().contains("does not solve"));
         assert!(pt.trace_lower_bound > 0.0 && pt.f > 0.0);
     }
     let report = SweepReport {
         name: Some("intuitive".into()),
-        status: "not_certified",
+        status: Certification::NotCertified,
         objective: SweepObjective::Trace,
         trace_method: Some(Method::Ccp),
         trace_inverse_method: None,
@@ -359,7 +351,7 @@ fn a_failed_point_is_reported_and_does_not_stop_the_sweep() {
     };
     let csv = sweep::sweep_csv(&report.points);
     assert_eq!(csv.lines().filter(|l| l.contains(",failed,")).count(), 4);
-    let fig = sweep::tradeoff_figure(&report);
+    let fig = figures::tradeoff_figure(&report);
     let legend: Vec<&str> = fig.panels[0]
         .series
         .iter()
@@ -372,7 +364,7 @@ fn a_failed_point_is_reported_and_does_not_stop_the_sweep() {
         "{legend:?}"
     );
     let dir = tempfile::tempdir().unwrap();
-    let files = sweep::write_outputs(&report, dir.path()).unwrap();
+    let files = write_outputs(&report, dir.path()).unwrap();
     assert_eq!(files.len(), 6);
     assert!(is_png(&dir.path().join("tradeoff.png")));
 }

@@ -1,11 +1,11 @@
 //! `advobs bounds FILE --lambda L [--epsilon E] [--json]`: the trade-off limits of Section III
 //! at one `lambda` (Lemma 1, Theorem 2, Proposition 1) and the constants behind them.
 
-use super::common::{load_problem, positive_param, to_json};
-use super::lqr::RESIDUAL_LIMIT;
+use super::common::{self, load_problem, positive_param, to_json};
 use super::{CliError, Outcome};
 use crate::bounds::{Bounds, BoundsAt};
 use crate::report::table;
+use crate::verdict::Certification;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -31,7 +31,7 @@ pub struct BoundsReport {
     /// Problem name.
     pub name: Option<String>,
     /// `certified` or `not_certified` (residual check of the Lyapunov/Riccati solves).
-    pub status: &'static str,
+    pub status: Certification,
     /// Scaled residual of the ARE solution `P*`.
     pub riccati_residual: f64,
     /// The bounds at `lambda`.
@@ -135,16 +135,16 @@ pub fn report_text(r: &BoundsReport) -> String {
 pub fn run(args: Args) -> Result<Outcome, CliError> {
     let problem = load_problem(&args.file)?;
     let lambda = positive_param("lambda", args.lambda, problem.design.lambda, None)?;
-    let epsilon = positive_param("epsilon", args.epsilon, problem.design.epsilon, Some(1e-4))?;
+    let epsilon = common::epsilon(args.epsilon, &problem)?;
     let nominal = crate::lqr::lqr_for(&problem)
         .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
     let constants = Bounds::new(&problem, &nominal, epsilon)
         .map_err(|e| CliError::Failed(format!("computing the bounds' constants: {e}")))?;
-    let ok =
-        constants.lyapunov_residual <= RESIDUAL_LIMIT && nominal.riccati_residual <= RESIDUAL_LIMIT;
+    let verdict = constants.verdict(&nominal);
+    let ok = verdict.is_certified();
     let report = BoundsReport {
         name: problem.name.clone(),
-        status: if ok { "certified" } else { "not_certified" },
+        status: verdict.certification(),
         riccati_residual: nominal.riccati_residual,
         at: constants.at(lambda),
         constants,
@@ -162,9 +162,5 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             }
         );
     }
-    Ok(if ok {
-        Outcome::Certified
-    } else {
-        Outcome::NotCertified
-    })
+    Ok(Outcome::of(&verdict))
 }

@@ -3,19 +3,14 @@
 //! possible sensors; for every listed subset `C_hat` of its rows the designed `K` satisfies
 //! `tr(W_hat V) <= tr(W V)` and `tr(W_hat^-1 V^-1) >= tr(W^-1 V^-1)`.
 
-use super::common::{load_problem, positive_param, to_json};
+use super::common::{self, load_problem, to_json};
 use super::{CliError, Outcome};
 use crate::Mat;
-use crate::bounds::{self, Certificate};
+use crate::bounds::{self, CERTIFY_TOLERANCE, Certificate, MAX_SUBSETS};
 use crate::report::table;
+use crate::verdict::Certification;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-
-/// Most subsets `--max-size` may generate.
-pub const MAX_SUBSETS: usize = 100_000;
-
-/// Relative tolerance of the certificate's comparisons.
-pub const TOLERANCE: f64 = 1e-9;
 
 /// Arguments of `advobs certify`.
 #[derive(Debug, Clone, clap::Args)]
@@ -47,7 +42,7 @@ pub struct CertifyReport {
     /// Problem name.
     pub name: Option<String>,
     /// `certified` when every inequality of Proposition 3 holds, else `not_certified`.
-    pub status: &'static str,
+    pub status: Certification,
     /// The inequalities checked, in words.
     pub inequalities: [&'static str; 3],
     /// The gain checked.
@@ -229,7 +224,7 @@ pub fn report_text(r: &CertifyReport) -> String {
 /// Run `advobs certify`.
 pub fn run(args: Args) -> Result<Outcome, CliError> {
     let problem = load_problem(&args.file)?;
-    let epsilon = positive_param("epsilon", args.epsilon, problem.design.epsilon, Some(1e-4))?;
+    let epsilon = common::epsilon(args.epsilon, &problem)?;
     let k = read_gain(&args.gain, problem.m(), problem.n())?;
     let p = problem.p();
     let subsets = match (&args.subsets, args.max_size) {
@@ -249,22 +244,18 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     };
     let nominal = crate::lqr::lqr_for(&problem)
         .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
-    let certificate = bounds::certify(&problem, &nominal, &k, &subsets, epsilon, TOLERANCE)
+    let certificate = bounds::certify(&problem, &nominal, &k, &subsets, epsilon, CERTIFY_TOLERANCE)
         .map_err(|e| match e {
             bounds::BoundsError::Analysis(a) => {
                 CliError::Input(format!("{}: {a}", args.gain.display()))
             }
             e => CliError::Failed(format!("certificate: {e}")),
         })?;
-    // Certified only when the inequalities hold on trustworthy numbers (every residual checked).
-    let residuals_ok = nominal.riccati_residual <= super::lqr::RESIDUAL_LIMIT
-        && std::iter::once(&certificate.superset)
-            .chain(certificate.subsets.iter().map(|s| &s.metrics))
-            .all(|m| m.lyapunov_residual <= super::lqr::RESIDUAL_LIMIT);
-    let ok = certificate.holds && residuals_ok;
+    let verdict = certificate.verdict(&nominal);
+    let ok = verdict.is_certified();
     let report = CertifyReport {
         name: problem.name.clone(),
-        status: if ok { "certified" } else { "not_certified" },
+        status: verdict.certification(),
         inequalities: INEQUALITIES,
         k,
         riccati_residual: nominal.riccati_residual,
@@ -286,9 +277,5 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             }
         );
     }
-    Ok(if ok {
-        Outcome::Certified
-    } else {
-        Outcome::NotCertified
-    })
+    Ok(Outcome::of(&verdict))
 }

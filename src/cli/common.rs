@@ -1,7 +1,10 @@
 //! Helpers shared by the commands: loading problems, resolving parameters, writing JSON.
 
 use super::CliError;
+use crate::design::trace_inverse_ccp::Split;
+use crate::design::{Method, Objective};
 use crate::model::Problem;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use std::path::Path;
 
 /// Load and validate a problem file (errors are exit code 2).
@@ -45,6 +48,17 @@ pub fn positive_param(
     Ok(v)
 }
 
+/// `epsilon` from the flag, else the file's `[design]` table, else the library's default
+/// ([`crate::design::spec::DEFAULT_EPSILON`]); positive and finite.
+pub fn epsilon(flag: Option<f64>, problem: &Problem) -> Result<f64, CliError> {
+    positive_param(
+        "epsilon",
+        flag,
+        None,
+        Some(crate::design::DesignSpec::for_problem(problem).epsilon),
+    )
+}
+
 /// Serialise `value` as pretty JSON (non-finite numbers become `null`).
 pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
     serde_json::to_string_pretty(value)
@@ -54,4 +68,19 @@ pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
 /// Map a library error that happened while solving (not while reading input) to exit code 1.
 pub fn failed<E: std::fmt::Display>(context: &str) -> impl FnOnce(E) -> CliError + '_ {
     move |e| CliError::Failed(format!("{context}: {e}"))
+}
+
+/// clap parser for `--objective` (the library's names, [`Objective::name`]).
+pub fn objective_parser() -> impl TypedValueParser<Value = Objective> {
+    PossibleValuesParser::new(Objective::ALL.map(Objective::name)).try_map(|s| s.parse())
+}
+
+/// clap parser for `--method` (the library's names, [`Method::name`]).
+pub fn method_parser() -> impl TypedValueParser<Value = Method> {
+    PossibleValuesParser::new(Method::ALL.map(Method::name)).try_map(|s| s.parse())
+}
+
+/// clap parser for `--split` (the library's names, [`Split::name`]).
+pub fn split_parser() -> impl TypedValueParser<Value = Split> {
+    PossibleValuesParser::new(Split::ALL.map(Split::name)).try_map(|s| s.parse())
 }

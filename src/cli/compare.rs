@@ -11,16 +11,17 @@
 //! be simulated is still written).
 
 use super::common::to_json;
-use super::design;
+use super::design::design_error;
 use super::simulate::{
     self, GainChoice, RunRecord, SettingsRecord, SimOptions, design_label, write_figure, write_out,
 };
 use super::{CliError, Outcome};
 use crate::adversary::Summary;
-use crate::design::{DesignResult, Method, Objective};
+use crate::design::{DesignResult, DesignSpec, Method, Objective};
 use crate::report::paper::{Block, Document, FigureRef, Table};
 use crate::report::plot;
 use crate::report::trajectories::{self, Run, Window};
+use crate::verdict::Certification;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -114,7 +115,7 @@ pub struct CompareReport {
     /// Problem file.
     pub file: String,
     /// `certified` when both designs converged and every run is certified.
-    pub status: &'static str,
+    pub status: Certification,
     /// Trade-off lambda (absolute) of both designs.
     pub lambda: f64,
     /// Optimal cost `J* = tr(P* V)`.
@@ -138,16 +139,17 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let problem = super::common::load_problem(&args.file)?;
     let nominal = crate::lqr::lqr_for(&problem)
         .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
-    let mut params = simulate::design_params(
+    let spec = simulate::design_spec(
         &problem,
+        Objective::Trace,
+        None,
         args.lambda,
+        args.relative,
         args.epsilon,
         args.delta,
         args.max_iterations,
     )?;
-    if args.relative {
-        params.lambda *= nominal.cost;
-    }
+    let lambda = spec.absolute_lambda(nominal.cost).map_err(design_error)?;
     let setup = simulate::resolve(&problem, &nominal, &args.sim)?;
     let out = &args.sim.out;
     simulate::make_out_dir(out)?;
@@ -178,24 +180,24 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             problem.n()
         );
     }
+    let run = |objective, method| {
+        let spec = DesignSpec {
+            objective,
+            method: Some(method),
+            ..spec.clone()
+        };
+        crate::design::solve_with(&problem, &nominal, &spec, &mut |_| {}).map_err(design_error)
+    };
     let (d1, d2) = rayon::join(
-        || design::solve(&problem, &nominal, Objective::Trace, Some(m1), params),
-        || {
-            design::solve(
-                &problem,
-                &nominal,
-                Objective::TraceInverse,
-                Some(m2),
-                params,
-            )
-        },
+        || run(Objective::Trace, m1),
+        || run(Objective::TraceInverse, m2),
     );
     let mut failures = Vec::new();
-    let mut certified = nom_record.status == "certified";
+    let mut certified = nom_record.status.is_certified();
     let mut records = vec![("nominal", nom_record, nom_run)];
     for (tag, fallback, d) in [
-        ("p1", format!("Problem 1 ({})", method_label(m1)), d1),
-        ("p2", format!("Problem 2 ({})", method_label(m2)), d2),
+        ("p1", format!("Problem 1 ({m1})"), d1),
+        ("p2", format!("Problem 2 ({m2})"), d2),
     ] {
         let r: DesignResult = match d {
             Ok(r) => r,
@@ -212,13 +214,13 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         let label = design_label(&r);
         let gain = GainChoice {
             k: r.metrics.k.clone(),
-            source: format!("designed here: {label}, lambda = {}", params.lambda),
+            source: format!("designed here: {label}, lambda = {lambda}"),
             design: Some(r),
             user_supplied: false,
         };
         match simulate::simulate_gain(&problem, &setup, &label, &gain) {
             Ok((rec, run)) => {
-                certified &= rec.status == "certified";
+                certified &= rec.status.is_certified();
                 records.push((tag, rec, run));
             }
             Err(e) => {
@@ -265,7 +267,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let name = problem.name.as_deref().unwrap_or("problem");
     let title = format!(
         "{name}: the adversary's estimation errors and the running cost (λ = {}, observer poles {})",
-        plot::tick_label(params.lambda),
+        plot::tick_label(lambda),
         simulate::poles_title(&setup)
     );
     let zoom_from = setup.settings.t_end / 4.0;
@@ -283,7 +285,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let md = markdown(
         &problem,
         &setup,
-        params.lambda,
+        lambda,
         step,
         &records.iter().map(|(_, r, _)| r).collect::<Vec<_>>(),
         &failures,
@@ -293,16 +295,16 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     write_out(out, "compare.md", md.as_bytes(), &mut files)?;
     files.push("compare.json".into());
     let status = if certified && failures.is_empty() {
-        "certified"
+        Certification::Certified
     } else {
-        "not_certified"
+        Certification::NotCertified
     };
     let report = CompareReport {
         program: simulate::program(),
         name: problem.name.clone(),
         file: args.file.display().to_string(),
         status,
-        lambda: params.lambda,
+        lambda,
         optimal_cost: nominal.cost,
         settings: SettingsRecord::of(&setup, &records[0].2.trajectory),
         runs,
@@ -321,7 +323,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     } else {
         println!(
             "Comparison on {name} at lambda = {} (J* = {}): K*, Problem 1 and Problem 2 under the same noise and x(0).",
-            plot::tick_label(params.lambda),
+            plot::tick_label(lambda),
             trajectories::sig3(nominal.cost)
         );
         print!("{}", simulate::setup_text(&problem, &setup, step));
@@ -367,27 +369,18 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         println!("Wrote {} in {}.", report.files.join(", "), out.display());
         println!(
             "Status: {}",
-            if status == "certified" {
+            if status.is_certified() {
                 "certified"
             } else {
                 "NOT certified (see above)"
             }
         );
     }
-    Ok(if status == "certified" {
+    Ok(if status.is_certified() {
         Outcome::Certified
     } else {
         Outcome::NotCertified
     })
-}
-
-fn method_label(m: Method) -> &'static str {
-    match m {
-        Method::Dual => "dual",
-        Method::Sdp => "sdp",
-        Method::Ccp => "ccp",
-        Method::Gradient => "gradient",
-    }
 }
 
 #[allow(clippy::too_many_arguments)]

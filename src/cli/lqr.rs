@@ -4,11 +4,9 @@ use super::common::{load_problem, to_json};
 use super::{CliError, Outcome};
 use crate::metrics::{self, GainMetrics};
 use crate::report::table;
+use crate::verdict::Certification;
 use serde::Serialize;
 use std::path::PathBuf;
-
-/// Residual above which a result is not certified.
-pub const RESIDUAL_LIMIT: f64 = 1e-8;
 
 /// Arguments of `advobs lqr`.
 #[derive(Debug, clap::Args)]
@@ -29,17 +27,10 @@ pub struct LqrReport {
     /// Problem name.
     pub name: Option<String>,
     /// `certified` or `not_certified`.
-    pub status: &'static str,
+    pub status: Certification,
     /// The metrics of `K*`.
     #[serde(flatten)]
     pub metrics: GainMetrics,
-}
-
-/// `true` when the evidence of a gain's metrics passes the residual and stability checks.
-pub fn evidence_ok(m: &GainMetrics) -> bool {
-    m.evidence.riccati_residual <= RESIDUAL_LIMIT
-        && m.evidence.lyapunov_residual <= RESIDUAL_LIMIT
-        && m.evidence.max_real_closed_loop_eigenvalue < 0.0
 }
 
 /// Tables for one gain's metrics (shared by `lqr` and `design`).
@@ -111,11 +102,11 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
     let m = metrics::evaluate(&problem, &nominal, &nominal.k, epsilon)
         .map_err(|e| CliError::Failed(format!("evaluating K*: {e}")))?;
-    let ok = evidence_ok(&m);
+    let ok = m.evidence.verdict().is_certified();
     if args.json {
         let report = LqrReport {
             name: problem.name.clone(),
-            status: if ok { "certified" } else { "not_certified" },
+            status: m.evidence.verdict().certification(),
             metrics: m,
         };
         println!("{}", to_json(&report)?);

@@ -72,6 +72,17 @@ pub enum Outcome {
     NotCertified,
 }
 
+impl Outcome {
+    /// The outcome of a library verdict.
+    pub fn of(verdict: &crate::verdict::Verdict) -> Outcome {
+        if verdict.is_certified() {
+            Outcome::Certified
+        } else {
+            Outcome::NotCertified
+        }
+    }
+}
+
 /// Errors that end a command.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {

@@ -19,12 +19,11 @@
 //! not converge or failed (the report is still written, with the failure shown), 2 for a bad
 //! `--out`.
 
-use super::design::{Params, certified};
-use super::sweep::{self, ObjectiveOutcome, SweepObjective, SweepPoint, SweepReport};
 use super::{CliError, Outcome};
 use crate::Mat;
 use crate::adversary::{self, Scenario, SimulationSettings};
 use crate::bounds::Bounds;
+use crate::design::DesignSpec;
 use crate::design::trace_inverse_ccp::{self as ccp, CcpSettings, Split};
 use crate::design::trace_inverse_gradient::{self as gradient, GradientSettings};
 use crate::design::{DesignResult, IterationRecord, Method, Status, trace_dual, trace_sdp};
@@ -32,9 +31,12 @@ use crate::linalg;
 use crate::lqr::{self, Lqr};
 use crate::metrics::{self, GainMetrics};
 use crate::model::Problem;
+use crate::report::figures;
 use crate::report::paper::{self, Block, Check, Document, FigureRef, Table};
 use crate::report::plot::{self, Figure, LegendPosition, Line, Marker, Panel, Rgb, Series};
 use crate::report::trajectories;
+use crate::sweep::{self, ObjectiveOutcome, SweepObjective, SweepReport, SweepSpec};
+use crate::verdict::Certification;
 use rayon::prelude::*;
 use serde::Serialize;
 use serde_json::Value;
@@ -106,7 +108,7 @@ pub struct StageRecord {
     /// Stage name.
     pub name: String,
     /// `certified`, `not_certified` or `failed`.
-    pub status: &'static str,
+    pub status: Certification,
     /// Wall-clock seconds of the stage.
     pub seconds: f64,
     /// Why a stage is not certified, and other remarks.
@@ -324,7 +326,7 @@ pub struct Results {
     /// The program and version.
     pub program: String,
     /// `certified` when every stage is.
-    pub status: &'static str,
+    pub status: Certification,
     /// Whether `--quick` was given.
     pub quick: bool,
     /// Worker threads.
@@ -392,22 +394,7 @@ fn t_of(m: &GainMetrics) -> Option<f64> {
     m.trace_weps_inv_vinv
 }
 
-/// Significant-digit formatting for the report's tables.
-pub fn sig(v: f64, digits: usize) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    if !v.is_finite() {
-        return "—".into();
-    }
-    let a = v.abs();
-    if !(1e-4..1e7).contains(&a) {
-        return format!("{:.*e}", digits.saturating_sub(1), v);
-    }
-    let mag = a.log10().floor() as i32;
-    let decimals = (digits as i32 - 1 - mag).max(0) as usize;
-    format!("{v:.decimals$}")
-}
+pub use crate::report::format::sig;
 
 fn opt_sig(v: Option<f64>, digits: usize) -> String {
     v.map_or("undefined".into(), |x| sig(x, digits))
@@ -463,11 +450,11 @@ fn stage_record(
     StageRecord {
         name: name.to_string(),
         status: if failed {
-            "failed"
+            Certification::Failed
         } else if ok {
-            "certified"
+            Certification::Certified
         } else {
-            "not_certified"
+            Certification::NotCertified
         },
         seconds: start.elapsed().as_secs_f64(),
         notes,
@@ -483,7 +470,7 @@ fn gradient_settings(epsilon: f64) -> GradientSettings {
 }
 
 fn design_note(label: &str, r: &DesignResult) -> Option<String> {
-    (!certified(r)).then(|| {
+    (!r.verdict().is_certified()).then(|| {
         format!(
             "{label}: status {}{}",
             status_word(r.status),
@@ -584,7 +571,7 @@ fn intuitive_stage(problem: &Problem, nominal: &Lqr) -> (Option<IntuitiveResults
     for (job, out) in jobs.iter().zip(outcomes) {
         match out {
             Ok(r) => {
-                if job.2 && !certified(&r) {
+                if job.2 && !r.verdict().is_certified() {
                     ok = false;
                     notes.extend(design_note(&job.0, &r));
                 }
@@ -831,7 +818,7 @@ fn admire_stage(problem: &Problem, nominal: &Lqr) -> (Option<AdmireResults>, Sta
     let mut failed = false;
     let mut keep = |label: &str, r: Result<DesignResult, crate::design::DesignError>| match r {
         Ok(r) => {
-            if !certified(&r) {
+            if !r.verdict().is_certified() {
                 ok = false;
                 notes.extend(design_note(label, &r));
             }
@@ -890,85 +877,6 @@ fn admire_stage(problem: &Problem, nominal: &Lqr) -> (Option<AdmireResults>, Sta
 // Stage 3: Figures 1 and 2 (the sweep)
 // ---------------------------------------------------------------------------------------------
 
-/// Problem 2's outcome at one lambda with the bounds checked on the designed gain, as
-/// `advobs sweep` records it.
-fn inverse_outcome(
-    problem: &Problem,
-    nominal: &Lqr,
-    bounds: &Bounds,
-    lambda: f64,
-    epsilon: f64,
-    result: Result<DesignResult, String>,
-    seconds: f64,
-) -> ObjectiveOutcome {
-    let r = match result {
-        Ok(r) => r,
-        Err(e) => {
-            return ObjectiveOutcome {
-                method: Method::Ccp,
-                status: "failed",
-                design_status: None,
-                value: None,
-                lq_excess: None,
-                gain_distance: None,
-                checked_lambda: None,
-                lemma1_holds: None,
-                bound_holds: None,
-                iterations: None,
-                seconds,
-                message: Some(e),
-                notes: vec![],
-                k: None,
-                evidence: None,
-            };
-        }
-    };
-    let k = r.metrics.k.clone();
-    let excess = crate::bounds::lq_excess(problem, nominal, &k).unwrap_or(r.metrics.lq_excess);
-    let lam = lambda.max(excess);
-    let at = bounds.at(lam);
-    let dist = linalg::spectral_norm(&(&k - &nominal.k));
-    let lemma1 = dist <= at.f * (1.0 + sweep::BOUND_TOLERANCE);
-    let value = t_of(&r.metrics).or_else(|| {
-        metrics::evaluate(problem, nominal, &k, Some(epsilon))
-            .ok()
-            .and_then(|m| m.trace_weps_inv_vinv)
-    });
-    let bound_ok = value.is_some_and(|t| {
-        at.trace_inverse_upper_bound
-            .is_none_or(|b| t <= b * (1.0 + sweep::BOUND_TOLERANCE))
-            && t <= at.proposition1_bound * (1.0 + sweep::BOUND_TOLERANCE)
-    });
-    let ok = certified(&r) && lemma1 && bound_ok;
-    let mut notes = r.notes.clone();
-    if !lemma1 {
-        notes.push(format!(
-            "Lemma 1 violated: ||K - K*|| = {dist:e} > f = {:e}",
-            at.f
-        ));
-    }
-    if !bound_ok {
-        notes.push("a Section III bound is violated on the designed gain".into());
-    }
-    ObjectiveOutcome {
-        method: Method::Ccp,
-        status: if ok { "certified" } else { "not_certified" },
-        design_status: Some(r.status),
-        value,
-        lq_excess: Some(excess),
-        gain_distance: Some(dist),
-        checked_lambda: Some(lam),
-        lemma1_holds: Some(lemma1),
-        bound_holds: Some(bound_ok),
-        iterations: Some(ccp_iterations(&r)),
-        seconds,
-        message: None,
-        notes,
-        k: Some(k),
-        evidence: Some(r.metrics.evidence.clone()),
-    }
-}
-
 struct SweepOut {
     report: SweepReport,
     /// The gradient method at the same lambdas (extra markers in Figure 1; not counted).
@@ -992,73 +900,34 @@ fn sweep_stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOu
     // From below Theorem 2.2's lambda* (1.07e-4 here), so that its bound shows, to 1.
     let points = if quick { 7 } else { 21 };
     let lambdas = sweep::lambda_grid(SWEEP_LAMBDA_MIN, SWEEP_LAMBDA_MAX, points, true);
-    let base = Params {
-        lambda: lambdas[0],
-        epsilon: eps,
-        delta,
-        max_iterations: None,
-        split: Some(Split::Scaled),
-    };
-    let hidden = indicatif::ProgressBar::hidden();
-    let ccp_s = CcpSettings {
+    let design = DesignSpec {
         epsilon: eps,
         delta,
         split: Split::Scaled,
-        p_split: Split::Scaled,
-        ..Default::default()
+        ..DesignSpec::default()
     };
-    let run = |objective: SweepObjective, method: Method| {
-        sweep::run_sweep(
-            problem, nominal, &bounds, objective, method, method, &lambdas, base, &hidden,
-        )
+    let main = SweepSpec::new(lambdas.clone(), design.clone());
+    let grad = SweepSpec {
+        objective: SweepObjective::TraceInverse,
+        trace_inverse_method: Method::Gradient,
+        ..SweepSpec::new(lambdas.clone(), design)
     };
-    let ((mut pts, grad_pts), inverse): (
-        (Vec<SweepPoint>, Vec<SweepPoint>),
-        Vec<ObjectiveOutcome>,
-    ) = rayon::join(
-        || {
-            rayon::join(
-                || run(SweepObjective::Trace, Method::Dual),
-                || run(SweepObjective::TraceInverse, Method::Gradient),
-            )
-        },
-        || {
-            lambdas
-                .par_iter()
-                .map(|&l| {
-                    let t0 = Instant::now();
-                    let r = ccp::solve(problem, nominal, l, &ccp_s).map_err(|e| e.to_string());
-                    let secs = t0.elapsed().as_secs_f64();
-                    inverse_outcome(problem, nominal, &bounds, l, eps, r, secs)
-                })
-                .collect()
-        },
+    let (pts, grad_pts) = rayon::join(
+        || sweep::run_points(problem, nominal, &bounds, &main, &|| {}),
+        || sweep::run_points(problem, nominal, &bounds, &grad, &|| {}),
     );
-    for (p, out) in pts.iter_mut().zip(inverse) {
-        p.t = out.value;
-        p.trace_inverse = Some(out);
-        let st: Vec<&'static str> = [&p.trace, &p.trace_inverse]
-            .iter()
-            .filter_map(|o| o.as_ref().map(|o| o.status))
-            .collect();
-        p.status = if st.contains(&"failed") {
-            "failed"
-        } else if st.iter().all(|s| *s == "certified") {
-            "certified"
-        } else {
-            "not_certified"
-        };
-    }
     let gradient: Vec<ObjectiveOutcome> = grad_pts
         .into_iter()
         .filter_map(|p| p.trace_inverse)
         .collect();
-    let certified_points = pts.iter().filter(|p| p.status == "certified").count();
-    let failed_points = pts.iter().filter(|p| p.status == "failed").count();
+    let failed_points = pts
+        .iter()
+        .filter(|p| p.status == Certification::Failed)
+        .count();
     let mut notes = Vec::new();
     for p in &pts {
         for o in [&p.trace, &p.trace_inverse].into_iter().flatten() {
-            if o.status != "certified" {
+            if !o.status.is_certified() {
                 notes.push(format!(
                     "lambda = {}: {:?} {}: {}",
                     sig(p.lambda, 3),
@@ -1069,7 +938,7 @@ fn sweep_stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOu
             }
         }
     }
-    let gradient_uncertified = gradient.iter().filter(|o| o.status != "certified").count();
+    let gradient_uncertified = gradient.iter().filter(|o| !o.status.is_certified()).count();
     if gradient_uncertified > 0 {
         notes.push(format!(
             "the gradient method (extra markers, not counted) is not certified at {gradient_uncertified} of {} points: {}",
@@ -1077,7 +946,7 @@ fn sweep_stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOu
             gradient
                 .iter()
                 .zip(&lambdas)
-                .filter(|(o, _)| o.status != "certified")
+                .filter(|(o, _)| !o.status.is_certified())
                 .map(|(o, l)| format!(
                     "lambda = {}: {}",
                     sig(*l, 3),
@@ -1087,23 +956,8 @@ fn sweep_stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOu
                 .join(" | ")
         ));
     }
-    let all_ok = certified_points == pts.len();
-    let report = SweepReport {
-        name: problem.name.clone(),
-        status: if all_ok { "certified" } else { "not_certified" },
-        objective: SweepObjective::Both,
-        trace_method: Some(Method::Dual),
-        trace_inverse_method: Some(Method::Ccp),
-        epsilon: eps,
-        delta,
-        lambda_star: bounds.lambda_star,
-        constants: bounds,
-        points: pts,
-        certified_points,
-        failed_points,
-        wall_seconds: start.elapsed().as_secs_f64(),
-        threads: rayon::current_num_threads(),
-    };
+    let report = SweepReport::new(problem, &main, bounds, pts, start.elapsed().as_secs_f64());
+    let all_ok = report.status.is_certified();
     let rec = stage_record(name, start, all_ok, failed_points > 0, notes);
     (Some(SweepOut { report, gradient }), rec)
 }
@@ -1314,8 +1168,8 @@ fn agreement_stage(cases: &[(&Problem, &Lqr, f64)]) -> (Vec<AgreementRow>, Stage
                 ),
                 _ => (None, None),
             };
-            let agree = dual.as_ref().is_some_and(certified)
-                && sdp.as_ref().is_some_and(certified)
+            let agree = dual.as_ref().is_some_and(|r| r.verdict().is_certified())
+                && sdp.as_ref().is_some_and(|r| r.verdict().is_certified())
                 && tr_rel.is_some_and(|x| x <= AGREEMENT_TRACE)
                 && k_rel.is_some_and(|x| x <= AGREEMENT_GAIN);
             AgreementRow {
@@ -1362,7 +1216,7 @@ fn agreement_stage(cases: &[(&Problem, &Lqr, f64)]) -> (Vec<AgreementRow>, Stage
 const C_GRAD: Rgb = Rgb(204, 121, 167);
 
 fn figure1(s: &SweepOut) -> Figure {
-    let mut fig = sweep::tradeoff_figure(&s.report);
+    let mut fig = figures::tradeoff_figure(&s.report);
     fig.title = Some(format!(
         "Figure 1 — intuitive example: minimum values of Problems 1 and 2 and the Section III bounds (ε = {})",
         plot::tick_label(s.report.epsilon)
@@ -1376,7 +1230,7 @@ fn figure1(s: &SweepOut) -> Figure {
             .points
             .iter()
             .zip(&s.gradient)
-            .filter(|(_, o)| o.status == "certified")
+            .filter(|(_, o)| o.status.is_certified())
             .filter_map(|(p, o)| o.value.map(|t| (p.lambda, t)))
             .collect();
         p2.series.insert(
@@ -1388,7 +1242,7 @@ fn figure1(s: &SweepOut) -> Figure {
 }
 
 fn figure2(s: &SweepOut) -> Figure {
-    let mut fig = sweep::f_figure(&s.report);
+    let mut fig = figures::f_figure(&s.report);
     fig.title = Some("Figure 2 — intuitive example: Lemma 1's bound f(λ) on ||K − K*||".into());
     fig
 }
@@ -1587,11 +1441,11 @@ fn p(text: impl Into<String>) -> Block {
 
 fn stage_status(blocks: &mut Vec<Block>, rec: Option<&StageRecord>) {
     if let Some(r) = rec {
-        let ok = r.status == "certified";
+        let ok = r.status.is_certified();
         let mut text = format!(
             "Stage **{}**: {} in {:.2} s.",
             r.name,
-            r.status.replace('_', " "),
+            r.status.as_str().replace('_', " "),
             r.seconds
         );
         if !r.notes.is_empty() {
@@ -1662,7 +1516,7 @@ fn table1_markdown(ad: &AdmireResults) -> String {
 fn document(res: &Results, figs: &Figures) -> Document {
     let mut b = Vec::new();
     let stage = |name: &str| res.stages.iter().find(|s| s.name.starts_with(name));
-    let ok_all = res.status == "certified";
+    let ok_all = res.status.is_certified();
     b.push(p(format!(
         "Every numerical result of Fotiadis & Topcu, \"Adversarial Observability and Performance Trade-offs in Optimal Control\" (Section V), recomputed by `advobs reproduce`{} with {} ({} threads, {:.1} s). All numbers are in `results.json`; figures are under `figures/` as SVG and PNG.",
         if res.quick { " --quick" } else { "" },
@@ -1687,7 +1541,7 @@ fn document(res: &Results, figs: &Figures) -> Document {
             .map(|s| {
                 vec![
                     s.name.clone(),
-                    s.status.replace('_', " "),
+                    s.status.as_str().replace('_', " "),
                     format!("{:.2}", s.seconds),
                 ]
             })
@@ -2240,13 +2094,17 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     ];
     stages.push(StageRecord {
         name: "figures (SVG + PNG)".into(),
-        status: if figures_ok { "certified" } else { "failed" },
+        status: if figures_ok {
+            Certification::Certified
+        } else {
+            Certification::Failed
+        },
         seconds: t_fig.elapsed().as_secs_f64(),
         notes: fig_notes,
     });
     // expect: a stage was pushed just above, so `stages` is not empty.
     progress.stage(stages.last().expect("just pushed"));
-    let all_ok = stages.iter().all(|s| s.status == "certified");
+    let all_ok = stages.iter().all(|s| s.status.is_certified());
     files.extend([
         "report.md".to_string(),
         "report.html".into(),
@@ -2258,7 +2116,11 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     };
     let mut results = Results {
         program: format!("advobs {}", env!("CARGO_PKG_VERSION")),
-        status: if all_ok { "certified" } else { "not_certified" },
+        status: if all_ok {
+            Certification::Certified
+        } else {
+            Certification::NotCertified
+        },
         quick: args.quick,
         threads: rayon::current_num_threads(),
         wall_seconds,

@@ -11,17 +11,18 @@
 //! The option set shared with `advobs compare` ([`SimOptions`]) and the steps both commands take
 //! (resolve the options, simulate one gain, summarise it) live here.
 
-use super::common::{load_problem, positive_param, to_json};
-use super::design::{self, Params};
+use super::common::{self, load_problem, positive_param, to_json};
+use super::design::design_error;
 use super::{CliError, Outcome};
 use crate::adversary::{
     self, AdversaryRun, NoiseSettings, Scenario, SimulationError, SimulationSettings,
 };
-use crate::design::{DesignResult, Method, Objective};
+use crate::design::{DesignResult, DesignSpec, Method, Objective};
 use crate::lqr::Lqr;
 use crate::model::Problem;
 use crate::report::plot;
 use crate::report::trajectories::{self, Run};
+use crate::verdict::Certification;
 use crate::{Mat, Vector};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -102,13 +103,13 @@ pub struct Args {
     pub gain: Option<PathBuf>,
     /// Design the gain first: Problem 1 (`trace`) or Problem 2 (`trace-inverse`), as `advobs
     /// design` does.
-    #[arg(long, value_enum, conflicts_with = "nominal")]
+    #[arg(long, value_parser = common::objective_parser(), conflicts_with = "nominal")]
     pub objective: Option<Objective>,
     /// Use the nominal LQR gain K*.
     #[arg(long)]
     pub nominal: bool,
     /// Design algorithm (see `advobs design --help`; default dual / ccp).
-    #[arg(long, value_enum, requires = "objective")]
+    #[arg(long, value_parser = common::method_parser(), requires = "objective")]
     pub method: Option<Method>,
     /// Trade-off lambda of the design (default: the file's [design] lambda).
     #[arg(long, requires = "objective")]
@@ -196,7 +197,7 @@ impl DesignBrief {
             method: r.method,
             lambda: r.lambda,
             status: r.status,
-            certified: design::certified(r),
+            certified: r.verdict().is_certified(),
             lq_excess: r.metrics.lq_excess,
             constraint_slack: r.constraint_slack,
             trace_wv: r.metrics.trace_wv,
@@ -280,7 +281,7 @@ pub struct RunRecord {
     /// Checks.
     pub evidence: RunEvidence,
     /// `certified` or `not_certified`.
-    pub status: &'static str,
+    pub status: Certification,
     /// Why it is not certified, and other remarks.
     pub notes: Vec<String>,
 }
@@ -342,7 +343,7 @@ pub struct SimulationReport {
     /// Problem file.
     pub file: String,
     /// `certified` or `not_certified`.
-    pub status: &'static str,
+    pub status: Certification,
     /// Settings.
     pub settings: SettingsRecord,
     /// The run.
@@ -618,30 +619,32 @@ pub fn read_gain_file(path: &Path, m: usize, n: usize) -> Result<Mat, CliError> 
         .ok_or_else(|| CliError::Input(format!("{name}: {what} is ragged")))
 }
 
-/// Design parameters for `--objective`, resolved like `advobs design` does.
-pub fn design_params(
+/// The design for `--objective`, resolved like `advobs design` does (the file's [`DesignSpec`]
+/// with the flags on top).
+#[allow(clippy::too_many_arguments)]
+pub fn design_spec(
     problem: &Problem,
+    objective: Objective,
+    method: Option<Method>,
     lambda: Option<f64>,
+    relative: bool,
     epsilon: Option<f64>,
     delta: Option<f64>,
     max_iterations: Option<usize>,
-) -> Result<Params, CliError> {
-    Ok(Params {
-        lambda: positive_param("lambda", lambda, problem.design.lambda, None)?,
-        epsilon: positive_param("epsilon", epsilon, problem.design.epsilon, Some(1e-4))?,
-        delta: positive_param("delta", delta, problem.design.delta, Some(1e-3))?,
-        max_iterations,
-        split: None,
-    })
-}
-
-fn method_name(m: Method) -> &'static str {
-    match m {
-        Method::Dual => "dual",
-        Method::Sdp => "sdp",
-        Method::Ccp => "ccp",
-        Method::Gradient => "gradient",
-    }
+) -> Result<DesignSpec, CliError> {
+    let base = DesignSpec::for_problem(problem);
+    let spec = DesignSpec {
+        objective,
+        method,
+        lambda: lambda.or(base.lambda),
+        relative,
+        epsilon: epsilon.unwrap_or(base.epsilon),
+        delta: delta.unwrap_or(base.delta),
+        max_iterations: max_iterations.or(base.max_iterations),
+        ..base
+    };
+    spec.validate().map_err(design_error)?;
+    Ok(spec)
 }
 
 /// A label for a designed gain, e.g. `"Problem 2 (ccp)"`.
@@ -650,7 +653,7 @@ pub fn design_label(r: &DesignResult) -> String {
         Objective::Trace => "Problem 1",
         Objective::TraceInverse => "Problem 2",
     };
-    format!("{p} ({})", method_name(r.method))
+    format!("{p} ({})", r.method.name())
 }
 
 /// Simulate one gain under a setup and summarise it.
@@ -688,13 +691,13 @@ pub fn simulate_gain(
             run.observer.max_pole_error
         ));
     }
-    if !(lyap_res <= super::lqr::RESIDUAL_LIMIT) {
+    if !(lyap_res <= crate::verdict::RESIDUAL_LIMIT) {
         notes.push(format!(
             "Lyapunov residual of the cost matrix P is {lyap_res:.2e}"
         ));
     }
     if let Some(d) = &gain.design
-        && !design::certified(d)
+        && !d.verdict().is_certified()
     {
         notes.push(format!(
             "the design is not certified (status {:?}){}",
@@ -740,9 +743,9 @@ pub fn simulate_gain(
             observer_pole_error: run.observer.max_pole_error,
         },
         status: if notes.is_empty() {
-            "certified"
+            Certification::Certified
         } else {
-            "not_certified"
+            Certification::NotCertified
         },
         notes,
     };
@@ -853,17 +856,21 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             user_supplied: true,
         },
         (None, Some(objective), _) => {
-            let p = design_params(
+            let spec = design_spec(
                 &problem,
+                objective,
+                args.method,
                 args.lambda,
+                false,
                 args.epsilon,
                 args.delta,
                 args.max_iterations,
             )?;
-            let r = design::solve(&problem, &nominal, objective, args.method, p)?;
+            let r = crate::design::solve_with(&problem, &nominal, &spec, &mut |_| {})
+                .map_err(design_error)?;
             GainChoice {
                 k: r.metrics.k.clone(),
-                source: format!("designed here: {}, lambda = {}", design_label(&r), p.lambda),
+                source: format!("designed here: {}, lambda = {}", design_label(&r), r.lambda),
                 design: Some(r),
                 user_supplied: false,
             }
@@ -919,7 +926,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     );
     write_figure(out, "trajectories", &fig, &mut files)?;
     files.push("simulation.json".into());
-    let ok = record.status == "certified";
+    let ok = record.status.is_certified();
     let report = SimulationReport {
         program: program(),
         name: problem.name.clone(),

@@ -2,7 +2,7 @@
 //! `tr(W_eps^-1 V^-1)`), each subject to `tr((P - P*) V) <= lambda`.
 //!
 //! - [`trace_dual`]: Problem 1 exactly, by a scalar dual search over LQR gains (beyond the paper);
-//! - [`trace_sdp`]: Problem 1 by the paper's SDP (Theorem 3, eq. (14), Algorithm 1);
+//! - [`trace_sdp`]: Problem 1 by the paper's SDP (Theorem 3, eq. (20), Algorithm 1);
 //! - [`trace_inverse_ccp`]: Problem 2 by the convex-concave procedure (Lemma 4, Algorithm 2);
 //! - [`gradient`]: Problem 2 by a barrier quasi-Newton method on `K` (beyond the paper).
 //!
@@ -10,17 +10,23 @@
 //! solves (never read off solver variables), and the evidence.
 
 pub mod gradient;
+pub mod spec;
 pub mod trace_dual;
 pub mod trace_inverse_ccp;
 /// The barrier quasi-Newton method's former path (the module is now [`gradient`]).
 pub use gradient as trace_inverse_gradient;
 pub mod trace_sdp;
 
+pub use spec::{DesignSpec, solve, solve_with};
+
 use crate::metrics::{AnalysisError, GainMetrics};
+use crate::verdict::{Reason, Verdict};
 use serde::Serialize;
+use std::fmt;
+use std::str::FromStr;
 
 /// Which of the paper's problems is solved.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Objective {
     /// Problem 1: minimise `tr(W V)`.
@@ -30,7 +36,7 @@ pub enum Objective {
 }
 
 /// Which algorithm solves it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Problem 1 by the scalar dual search (one CARE per step).
@@ -41,6 +47,114 @@ pub enum Method {
     Ccp,
     /// Problem 2 by barrier quasi-Newton on `K`.
     Gradient,
+}
+
+impl Objective {
+    /// Both objectives, Problem 1 first.
+    pub const ALL: [Objective; 2] = [Objective::Trace, Objective::TraceInverse];
+
+    /// The name used in files, flags and JSON (`trace`, `trace-inverse`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Objective::Trace => "trace",
+            Objective::TraceInverse => "trace-inverse",
+        }
+    }
+
+    /// `"Problem 1"` or `"Problem 2"`.
+    pub fn problem(self) -> &'static str {
+        match self {
+            Objective::Trace => "Problem 1",
+            Objective::TraceInverse => "Problem 2",
+        }
+    }
+}
+
+impl Method {
+    /// Every method, in the order Problem 1's then Problem 2's.
+    pub const ALL: [Method; 4] = [Method::Dual, Method::Sdp, Method::Ccp, Method::Gradient];
+
+    /// The name used in files, flags and JSON (`dual`, `sdp`, `ccp`, `gradient`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Dual => "dual",
+            Method::Sdp => "sdp",
+            Method::Ccp => "ccp",
+            Method::Gradient => "gradient",
+        }
+    }
+
+    /// The objective this method solves.
+    pub fn objective(self) -> Objective {
+        match self {
+            Method::Dual | Method::Sdp => Objective::Trace,
+            Method::Ccp | Method::Gradient => Objective::TraceInverse,
+        }
+    }
+
+    /// The method used for `objective` unless told otherwise: the dual search for Problem 1
+    /// (exact, at Riccati speed), Algorithm 2 for Problem 2 (the paper's method).
+    pub fn default_for(objective: Objective) -> Method {
+        match objective {
+            Objective::Trace => Method::Dual,
+            Objective::TraceInverse => Method::Ccp,
+        }
+    }
+}
+
+/// A name that is not one of the accepted values.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {what} `{got}` (expected one of: {expected})")]
+pub struct UnknownName {
+    /// What was being parsed (`objective`, `method`, `split`).
+    pub what: &'static str,
+    /// The text given.
+    pub got: String,
+    /// The accepted names, comma-separated.
+    pub expected: String,
+}
+
+/// Parse `s` as one of `all` by their `name`.
+pub(crate) fn parse_name<T: Copy>(
+    what: &'static str,
+    s: &str,
+    all: &[T],
+    name: impl Fn(T) -> &'static str,
+) -> Result<T, UnknownName> {
+    all.iter()
+        .copied()
+        .find(|&v| name(v) == s)
+        .ok_or_else(|| UnknownName {
+            what,
+            got: s.to_string(),
+            expected: all.iter().map(|&v| name(v)).collect::<Vec<_>>().join(", "),
+        })
+}
+
+impl FromStr for Objective {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        parse_name("objective", s, &Objective::ALL, Objective::name)
+    }
+}
+
+impl FromStr for Method {
+    type Err = UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        parse_name("method", s, &Method::ALL, Method::name)
+    }
+}
+
+impl fmt::Display for Objective {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// How a design method stopped.
@@ -69,6 +183,19 @@ impl Status {
     /// `true` only for [`Status::Converged`].
     pub fn is_certified(self) -> bool {
         self == Status::Converged
+    }
+
+    /// The status as serialised (`converged`, `max_iterations`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Converged => "converged",
+            Status::MaxIterations => "max_iterations",
+            Status::TimeLimit => "time_limit",
+            Status::Stalled => "stalled",
+            Status::SolverFailedAfterProgress => "solver_failed_after_progress",
+            Status::ConstraintInactive => "constraint_inactive",
+            Status::NotCertified => "not_certified",
+        }
     }
 }
 
@@ -142,16 +269,47 @@ pub struct DesignResult {
     pub notes: Vec<String>,
 }
 
+impl DesignResult {
+    /// The certification rule: converged status, and the evidence of the designed gain within
+    /// the limits of [`crate::verdict`] (residuals, stability). The CLI's `Status:` line and
+    /// exit code, the Python package's `.certified` and the sweep's per-point status all come
+    /// from here.
+    pub fn verdict(&self) -> Verdict {
+        let mut reasons = Vec::new();
+        if !self.status.is_certified() {
+            reasons.push(Reason::Status {
+                status: self.status.name().to_string(),
+            });
+        }
+        reasons.extend(self.metrics.evidence.check());
+        Verdict::from_reasons(reasons)
+    }
+}
+
 /// Errors of the design layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DesignError {
-    /// A parameter is out of range.
+    /// A parameter is out of range (`name` is the parameter's name in files and flags).
     #[error("{name} must be a positive finite number, got {value}")]
     BadParameter {
         /// Parameter name.
         name: &'static str,
         /// Its value.
         value: f64,
+    },
+    /// A required parameter is missing.
+    #[error("{name} is required (or set `{name}` in the problem file's [design] table)")]
+    MissingParameter {
+        /// Parameter name.
+        name: &'static str,
+    },
+    /// The method asked for does not solve the objective asked for.
+    #[error("method {method} does not solve objective {objective}")]
+    MethodObjective {
+        /// The method.
+        method: Method,
+        /// The objective.
+        objective: Objective,
     },
     /// The analysis of a gain failed.
     #[error(transparent)]
@@ -165,6 +323,20 @@ pub enum DesignError {
     /// The method failed without any usable (feasible) result.
     #[error("{0}")]
     Failed(String),
+}
+
+impl DesignError {
+    /// `true` when the error is the caller's input (a bad or missing parameter, a method that does
+    /// not fit the objective) rather than a failure of the solve: exit code 2 in the CLI,
+    /// `InputError` in Python.
+    pub fn is_input_error(&self) -> bool {
+        matches!(
+            self,
+            DesignError::BadParameter { .. }
+                | DesignError::MissingParameter { .. }
+                | DesignError::MethodObjective { .. }
+        )
+    }
 }
 
 /// Check that a design parameter is positive and finite.

@@ -88,10 +88,7 @@ fn evaluate_nu(
     };
     let k = -sol.gain;
     let m = &problem.a + &problem.b * &k;
-    let kt = &k - &nominal.k;
-    let rhs = linalg::symmetrize(&(kt.transpose() * &problem.r * &kt));
-    let pt = linalg::lyap_adjoint(&m, &rhs)?;
-    let excess = (&pt.x * &problem.v).trace();
+    let (excess, _) = metrics::lq_excess_of(&m, &k, &nominal.k, &problem.r, &problem.v)?;
     Ok(Point {
         nu,
         k,

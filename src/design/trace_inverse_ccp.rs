@@ -60,9 +60,7 @@ pub const FEASIBILITY_TOLERANCE: f64 = 1e-9;
 const MAX_RETRY_NOTES: usize = 10;
 
 /// How the bilinear terms `M'P + PM` and `YM' + MY` are split into convex minus convex.
-#[derive(
-    Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Split {
     /// The paper's split (Lemma 4): `YM' + MY = [(M+Y)(M+Y)' - (M-Y)(M-Y)'] / 2`.
@@ -75,6 +73,33 @@ pub enum Split {
     /// (MN - YN^-1)(MN - YN^-1)'] / 2` with `N = Y_j^{1/2}`, which balances every direction
     /// of `Y` (the scaled split is `N = sqrt(a) I`).
     Whitened,
+}
+
+impl Split {
+    /// Every split.
+    pub const ALL: [Split; 3] = [Split::Paper, Split::Scaled, Split::Whitened];
+
+    /// The name used in flags and JSON (`paper`, `scaled`, `whitened`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Split::Paper => "paper",
+            Split::Scaled => "scaled",
+            Split::Whitened => "whitened",
+        }
+    }
+}
+
+impl std::str::FromStr for Split {
+    type Err = super::UnknownName;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        super::parse_name("split", s, &Split::ALL, Split::name)
+    }
+}
+
+impl std::fmt::Display for Split {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// Settings of Algorithm 2.
@@ -212,8 +237,7 @@ impl<'a> Context<'a> {
         let Ok(solver) = LyapunovSolver::adjoint(&m) else {
             return bad(k);
         };
-        let kt = k - &self.nominal.k;
-        let rhs = linalg::symmetrize(&(kt.transpose() * &pr.r * &kt));
+        let rhs = metrics::lemma1_rhs(k, &self.nominal.k, &pr.r);
         let (Ok(pt), Ok(w), Ok(we)) = (
             solver.solve(&rhs),
             solver.solve(&self.ctc),

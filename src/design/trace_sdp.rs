@@ -1,4 +1,4 @@
-//! Problem 1 by the paper's SDP: Theorem 3, eq. (14), Algorithm 1.
+//! Problem 1 by the paper's SDP: Theorem 3, eq. (20) (`eq:prog4`), Algorithm 1.
 //!
 //! ```text
 //! min_{X,S,Z}  tr(C S C')

@@ -1,5 +1,7 @@
 //! Human-readable output: aligned tables (and, elsewhere in this module, figures and reports).
 
+pub mod figures;
+pub mod format;
 pub mod paper;
 pub mod plot;
 pub mod table;

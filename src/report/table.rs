@@ -2,18 +2,7 @@
 
 use crate::Mat;
 
-/// Format a number compactly: fixed point for moderate magnitudes, scientific otherwise.
-pub fn num(v: f64) -> String {
-    if v == 0.0 {
-        "0".to_string()
-    } else if !v.is_finite() {
-        format!("{v}")
-    } else if (1e-3..1e5).contains(&v.abs()) {
-        format!("{v:.6}")
-    } else {
-        format!("{v:.4e}")
-    }
-}
+pub use super::format::num;
 
 /// A matrix as aligned rows, each prefixed by `indent`.
 pub fn matrix(m: &Mat, indent: &str) -> String {

@@ -31,32 +31,7 @@ pub struct Run<'a> {
     pub trajectory: &'a Trajectory,
 }
 
-/// `i` (1-based) as Unicode subscript digits, e.g. `12 -> "₁₂"`.
-pub fn subscript(i: usize) -> String {
-    i.to_string()
-        .chars()
-        .map(|c| {
-            c.to_digit(10)
-                .and_then(|d| char::from_u32(0x2080 + d))
-                .unwrap_or(c)
-        })
-        .collect()
-}
-
-/// `k` as Unicode superscript, e.g. `-3 -> "⁻³"`.
-pub fn superscript(k: i32) -> String {
-    const DIGITS: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
-    let mut s = String::new();
-    if k < 0 {
-        s.push('⁻');
-    }
-    for c in k.unsigned_abs().to_string().chars() {
-        if let Some(d) = c.to_digit(10) {
-            s.push(DIGITS[d as usize]);
-        }
-    }
-    s
-}
+pub use super::format::{sig3, subscript, superscript};
 
 /// Range of `vals` padded by 6% on each side (`None` when empty or constant).
 fn padded_range(vals: &mut dyn Iterator<Item = f64>) -> Option<(f64, f64)> {
@@ -259,22 +234,6 @@ pub fn runs_csv(runs: &[Run]) -> String {
         s.push('\n');
     }
     s
-}
-
-/// A number to 3 significant digits (scientific outside `[1e-3, 1e5)`).
-pub fn sig3(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    if !v.is_finite() {
-        return "—".into();
-    }
-    let a = v.abs();
-    if !(1e-3..1e5).contains(&a) {
-        return format!("{v:.2e}");
-    }
-    let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
-    format!("{v:.decimals$}")
 }
 
 /// Which RMS of a [`Summary`] a table shows.

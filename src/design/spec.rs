@@ -1,0 +1,236 @@
+//! The front door of the design layer: [`DesignSpec`] says what to solve and how, [`solve`]
+//! picks the method, applies the defaults and runs it. Every interface (the CLI, the Python
+//! package, the sweep and reproduce engines) builds a `DesignSpec` and calls [`solve`]; none of
+//! them holds a default, a method choice or a certification rule of its own.
+
+use super::trace_inverse_ccp::{self, CcpSettings, Split};
+use super::gradient::{self, GradientSettings};
+use super::{DesignError, DesignResult, IterationRecord, Method, Objective, trace_dual, trace_sdp};
+use crate::lqr::Lqr;
+use crate::model::Problem;
+use std::time::Duration;
+
+/// Default regularisation `epsilon` of Problem 2 (the paper's intuitive example, Section V-A).
+pub const DEFAULT_EPSILON: f64 = 1e-4;
+
+/// Default CCP tolerance `delta` on `|tr(Y_j - Y_{j-1})|` (Algorithm 2; Section V-A's value).
+pub const DEFAULT_DELTA: f64 = 1e-3;
+
+/// Default iteration cap of the dual search's root finder.
+pub const DEFAULT_DUAL_ITERATIONS: usize = 100;
+
+/// The split `advobs` uses for Algorithm 2 unless told otherwise: the whitened one, which reaches
+/// the brute-force optimum of the intuitive example at `lambda = 0.1` where the paper's split
+/// stalls at the iteration cap (`tests/ccp.rs`).
+pub const DEFAULT_CCP_SPLIT: Split = Split::Whitened;
+
+/// What to design and how: the one description every interface fills in.
+///
+/// Start from [`DesignSpec::for_problem`] (the defaults below overridden by the problem file's
+/// `[design]` table), or from [`DesignSpec::default`], then set what the user asked for.
+///
+/// ```
+/// use advobs::design::{self, DesignSpec, Objective};
+/// use advobs::model::Problem;
+///
+/// let problem = Problem::load("examples/intuitive.toml").unwrap();
+/// let spec = DesignSpec {
+///     objective: Objective::Trace,
+///     lambda: Some(0.01),
+///     ..DesignSpec::for_problem(&problem)
+/// };
+/// let r = design::solve(&problem, &spec).unwrap();
+/// assert!(r.verdict().is_certified());
+/// assert!((r.metrics.trace_wv - 0.805505716).abs() < 1e-8); // the paper's Problem 1 at 0.01
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct DesignSpec {
+    /// Which problem: Problem 1 (`tr(W V)`) or Problem 2 (`tr(W_eps^-1 V^-1)`). Default: Problem 1.
+    pub objective: Objective,
+    /// Which algorithm; `None` picks [`Method::default_for`] the objective (the dual search for
+    /// Problem 1, Algorithm 2 for Problem 2).
+    pub method: Option<Method>,
+    /// The trade-off `lambda > 0` of `tr((P - P*) V) <= lambda`. Required: `None` is an error
+    /// ([`DesignError::MissingParameter`]).
+    pub lambda: Option<f64>,
+    /// Read `lambda` as a fraction of the optimal cost `J* = tr(P* V)`. Default: `false`.
+    pub relative: bool,
+    /// Regularisation `epsilon > 0` of Problem 2's `W_eps` (also used to report
+    /// `tr(W_eps^-1 V^-1)` for Problem 1). Default: [`DEFAULT_EPSILON`].
+    pub epsilon: f64,
+    /// Algorithm 2's tolerance `delta > 0`. Default: [`DEFAULT_DELTA`].
+    pub delta: f64,
+    /// Iteration cap of the iterative methods; `None` is each method's own default
+    /// ([`DEFAULT_DUAL_ITERATIONS`] root-finding steps, [`CcpSettings::default`]'s CCP
+    /// iterations, [`GradientSettings::default`]'s quasi-Newton iterations). Must be at least 1.
+    pub max_iterations: Option<usize>,
+    /// Wall-clock limit of the run (gradient method); the best feasible result found is returned
+    /// with status `time_limit`. Default: none.
+    pub time_limit: Option<Duration>,
+    /// Algorithm 2's convex-concave split (used for both LMIs). Default: [`DEFAULT_CCP_SPLIT`].
+    pub split: Split,
+}
+
+impl Default for DesignSpec {
+    fn default() -> Self {
+        Self {
+            objective: Objective::Trace,
+            method: None,
+            lambda: None,
+            relative: false,
+            epsilon: DEFAULT_EPSILON,
+            delta: DEFAULT_DELTA,
+            max_iterations: None,
+            time_limit: None,
+            split: DEFAULT_CCP_SPLIT,
+        }
+    }
+}
+
+impl DesignSpec {
+    /// The defaults, overridden by the problem file's `[design]` table (`lambda`, `epsilon`,
+    /// `delta`, `max_iterations`).
+    pub fn for_problem(problem: &Problem) -> DesignSpec {
+        let d = &problem.design;
+        let base = DesignSpec::default();
+        DesignSpec {
+            lambda: d.lambda,
+            epsilon: d.epsilon.unwrap_or(base.epsilon),
+            delta: d.delta.unwrap_or(base.delta),
+            max_iterations: d.max_iterations,
+            ..base
+        }
+    }
+
+    /// The method that will run: the one asked for, else the objective's default.
+    pub fn method(&self) -> Method {
+        self.method
+            .unwrap_or_else(|| Method::default_for(self.objective))
+    }
+
+    /// Check every parameter: lambda present, positive and finite; epsilon and delta positive and
+    /// finite; an iteration cap of at least 1; a positive time limit; a method that solves the
+    /// objective.
+    pub fn validate(&self) -> Result<(), DesignError> {
+        let lambda = self
+            .lambda
+            .ok_or(DesignError::MissingParameter { name: "lambda" })?;
+        super::check_positive("lambda", lambda)?;
+        super::check_positive("epsilon", self.epsilon)?;
+        super::check_positive("delta", self.delta)?;
+        if self.max_iterations == Some(0) {
+            return Err(DesignError::BadParameter {
+                name: "max-iterations",
+                value: 0.0,
+            });
+        }
+        if let Some(t) = self.time_limit
+            && t.is_zero()
+        {
+            return Err(DesignError::BadParameter {
+                name: "time-limit",
+                value: 0.0,
+            });
+        }
+        let method = self.method();
+        if method.objective() != self.objective {
+            return Err(DesignError::MethodObjective {
+                method,
+                objective: self.objective,
+            });
+        }
+        Ok(())
+    }
+
+    /// The absolute `lambda` for a nominal cost `J*` (after [`DesignSpec::validate`]).
+    pub fn absolute_lambda(&self, optimal_cost: f64) -> Result<f64, DesignError> {
+        let lambda = self
+            .lambda
+            .ok_or(DesignError::MissingParameter { name: "lambda" })?;
+        let abs = if self.relative {
+            lambda * optimal_cost
+        } else {
+            lambda
+        };
+        super::check_positive("lambda", abs)
+    }
+
+    /// The dual search's settings under this spec.
+    pub fn dual_settings(&self) -> trace_dual::DualSettings {
+        trace_dual::DualSettings {
+            epsilon: Some(self.epsilon),
+            max_iterations: self.max_iterations.unwrap_or(DEFAULT_DUAL_ITERATIONS),
+            ..Default::default()
+        }
+    }
+
+    /// Algorithm 1's settings under this spec.
+    pub fn sdp_settings(&self) -> trace_sdp::SdpDesignSettings {
+        trace_sdp::SdpDesignSettings {
+            epsilon: Some(self.epsilon),
+            ..Default::default()
+        }
+    }
+
+    /// Algorithm 2's settings under this spec.
+    pub fn ccp_settings(&self) -> CcpSettings {
+        let d = CcpSettings::default();
+        CcpSettings {
+            epsilon: self.epsilon,
+            delta: self.delta,
+            split: self.split,
+            p_split: self.split,
+            max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
+            ..d
+        }
+    }
+
+    /// The gradient method's settings under this spec.
+    pub fn gradient_settings(&self) -> GradientSettings {
+        let d = GradientSettings::default();
+        GradientSettings {
+            epsilon: self.epsilon,
+            max_iterations: self.max_iterations.unwrap_or(d.max_iterations),
+            time_limit: self.time_limit,
+            ..d
+        }
+    }
+}
+
+/// Solve the design `spec` asks for on `problem`: the nominal LQR design, then the method.
+///
+/// The result carries its evidence; [`DesignResult::verdict`] is the certification rule the CLI
+/// prints. Bad parameters are [`DesignError::BadParameter`], [`DesignError::MissingParameter`]
+/// or [`DesignError::MethodObjective`] (see [`DesignError::is_input_error`]).
+pub fn solve(problem: &Problem, spec: &DesignSpec) -> Result<DesignResult, DesignError> {
+    spec.validate()?;
+    let nominal = crate::lqr::lqr_for(problem)?;
+    solve_with(problem, &nominal, spec, &mut |_| {})
+}
+
+/// [`solve`] for a known nominal design `nominal` (the LQR design of `problem`, e.g. shared by
+/// the points of a sweep), calling `on_iteration` with each iteration's record as soon as it is
+/// known (Algorithm 2 only; the other methods report their history in the result).
+pub fn solve_with(
+    problem: &Problem,
+    nominal: &Lqr,
+    spec: &DesignSpec,
+    on_iteration: &mut dyn FnMut(&IterationRecord),
+) -> Result<DesignResult, DesignError> {
+    spec.validate()?;
+    let lambda = spec.absolute_lambda(nominal.cost)?;
+    match spec.method() {
+        Method::Dual => trace_dual::solve(problem, nominal, lambda, &spec.dual_settings()),
+        Method::Sdp => trace_sdp::solve(problem, nominal, lambda, &spec.sdp_settings()),
+        Method::Ccp => trace_inverse_ccp::solve_with_progress(
+            problem,
+            nominal,
+            lambda,
+            &spec.ccp_settings(),
+            on_iteration,
+        ),
+        Method::Gradient => {
+            gradient::solve(problem, nominal, lambda, &spec.gradient_settings())
+        }
+    }
+}

@@ -1,0 +1,242 @@
+//! The paper's figures built from the engines' results: Figure 1 (the values of Problems 1 and 2
+//! against `lambda`, with the lower bounds of Theorem 2 and Proposition 1) and Figure 2 (Lemma 1's
+//! `f(lambda)` with the measured gain distances), from a [`SweepReport`]. Figure 4's layout is in
+//! [`super::trajectories`].
+
+use super::format;
+use super::plot::{self, Figure, LegendPosition, Line, Marker, Panel, Rgb, Series, VLine};
+use crate::sweep::{ObjectiveOutcome, SweepPoint, SweepReport, lambda_grid};
+use crate::verdict::Certification;
+
+const C_DATA: Rgb = Rgb(0, 114, 178);
+const C_BOUND: Rgb = Rgb(213, 94, 0);
+const C_PROP: Rgb = Rgb(0, 158, 115);
+const C_FAIL: Rgb = Rgb(200, 0, 0);
+const C_WARN: Rgb = Rgb(230, 159, 0);
+const C_STAR: Rgb = Rgb(120, 120, 120);
+
+/// A dense log grid over `[lo, hi]` for drawing the bounds as curves.
+fn dense_grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    lambda_grid(lo, hi, n, true)
+}
+
+fn trace_of(p: &SweepPoint) -> Option<&ObjectiveOutcome> {
+    p.trace.as_ref()
+}
+
+fn inverse_of(p: &SweepPoint) -> Option<&ObjectiveOutcome> {
+    p.trace_inverse.as_ref()
+}
+
+/// Figure 1: the values of Problems 1 and 2 and their bounds against lambda.
+pub fn tradeoff_figure(report: &SweepReport) -> Figure {
+    let pts = &report.points;
+    let lo = pts.first().map_or(1e-3, |p| p.lambda);
+    let hi = pts.last().map_or(1.0, |p| p.lambda).max(lo * 1.0001);
+    let grid = dense_grid(lo, hi, 200);
+    let b = &report.constants;
+    let mut panels = Vec::new();
+    let failed_series = |sel: &dyn Fn(&SweepPoint) -> Option<&ObjectiveOutcome>| {
+        let failed: Vec<(f64, f64)> = pts
+            .iter()
+            .filter(|p| sel(p).is_some_and(|o| o.status == Certification::Failed))
+            .map(|p| (p.lambda, 0.0))
+            .collect();
+        (!failed.is_empty()).then(|| {
+            Series::markers(
+                format!("design failed ({} of {})", failed.len(), pts.len()),
+                failed,
+                Marker::Cross,
+            )
+            .with_color(C_FAIL)
+            .at_bottom()
+        })
+    };
+    let not_certified = |sel: &dyn Fn(&SweepPoint) -> Option<&ObjectiveOutcome>| {
+        let bad: Vec<(f64, f64)> = pts
+            .iter()
+            .filter_map(|p| {
+                sel(p)
+                    .filter(|o| o.status == Certification::NotCertified)
+                    .and_then(|o| o.value.map(|v| (p.lambda, v)))
+            })
+            .collect();
+        (!bad.is_empty()).then(|| {
+            Series::markers(
+                format!("not certified ({} of {})", bad.len(), pts.len()),
+                bad,
+                Marker::OpenCircle,
+            )
+            .with_color(C_WARN)
+        })
+    };
+    if let Some(m) = report.trace_method {
+        let sel = trace_of;
+        // A failed point breaks the line (NaN) rather than being bridged.
+        let data: Vec<(f64, f64)> = pts
+            .iter()
+            .map(|p| (p.lambda, p.j1.unwrap_or(f64::NAN)))
+            .collect();
+        let mut panel = Panel::new("Problem 1: min tr(WV)", "trade-off λ", "J₁(λ) = min tr(WV)")
+            .log_axes(true, false)
+            .with_legend(LegendPosition::UpperRight)
+            .with_series(
+                Series::line(format!("J₁(λ) ({})", format::method_label(m)), data)
+                    .with_marker(Marker::Circle)
+                    .with_color(C_DATA),
+            )
+            .with_series(
+                Series::line(
+                    "Theorem 2.1 lower bound",
+                    grid.iter().map(|&l| (l, b.trace_lower_bound(l))).collect(),
+                )
+                .with_line(Line::Dashed)
+                .with_color(C_BOUND),
+            );
+        if let Some(s) = not_certified(&sel) {
+            panel = panel.with_series(s);
+        }
+        if let Some(s) = failed_series(&sel) {
+            panel = panel.with_series(s);
+        }
+        panels.push(panel);
+    }
+    if let Some(m) = report.trace_inverse_method {
+        let sel = inverse_of;
+        let data: Vec<(f64, f64)> = pts
+            .iter()
+            .map(|p| (p.lambda, p.t.unwrap_or(f64::NAN)))
+            .collect();
+        let mut panel = Panel::new(
+            "Problem 2: max T = tr(W_ε⁻¹V⁻¹) = −J₂",
+            "trade-off λ",
+            "T(λ) = −J₂(λ)",
+        )
+        .log_axes(true, true)
+        .with_legend(LegendPosition::UpperLeft)
+        .with_headroom(0.45)
+        .with_series(
+            Series::line(format!("T(λ) ({})", format::method_label(m)), data)
+                .with_marker(Marker::Circle)
+                .with_color(C_DATA),
+        )
+        .with_series(
+            Series::line(
+                "Theorem 2.2 upper bound (λ < λ*)",
+                grid.iter()
+                    .map(|&l| (l, b.trace_inverse_upper_bound(l).unwrap_or(f64::NAN)))
+                    .collect(),
+            )
+            .with_line(Line::Dashed)
+            .with_color(C_BOUND),
+        )
+        .with_series(
+            Series::line(
+                "Proposition 1 upper bound",
+                grid.iter().map(|&l| (l, b.proposition1_bound(l))).collect(),
+            )
+            .with_line(Line::Dotted)
+            .with_color(C_PROP),
+        );
+        if b.lambda_star >= lo && b.lambda_star <= hi {
+            panel.vlines.push(VLine {
+                x: b.lambda_star,
+                label: format!("λ* = {}", plot::tick_label(b.lambda_star)),
+                color: C_STAR,
+            });
+        }
+        if let Some(s) = not_certified(&sel) {
+            panel = panel.with_series(s);
+        }
+        if let Some(s) = failed_series(&sel) {
+            panel = panel.with_series(s);
+        }
+        panels.push(panel);
+    }
+    let title = format!(
+        "{}: observability–performance trade-off (ε = {})",
+        report.name.as_deref().unwrap_or("problem"),
+        plot::tick_label(report.epsilon)
+    );
+    Figure::row(Some(title), panels)
+}
+
+/// Figure 2: Lemma 1's `f(lambda)` on log-log axes, with its two asymptotes and the measured
+/// `||K - K*||` of the designed gains.
+pub fn f_figure(report: &SweepReport) -> Figure {
+    let b = &report.constants;
+    let pts = &report.points;
+    let lo = pts.first().map_or(1e-3, |p| p.lambda);
+    let hi = pts.last().map_or(1.0, |p| p.lambda).max(lo * 1.0001);
+    // Widen the range to show both regimes around the crossover lambda_c = q / (4 c^2)
+    // (where sqrt(lambda / q) = 2 c lambda / q), by at most three decades each way.
+    let c = b.norm_zstar * b.norm_vinv * b.norm_b;
+    let q = b.min_eig_zstar * b.min_eig_r;
+    let lc = if c > 0.0 { q / (4.0 * c * c) } else { hi };
+    let lo_w = lo.min(lc / 30.0).max(lo / 1e3);
+    let hi_w = hi.max(lc * 30.0).min(hi * 1e3);
+    let grid = dense_grid(lo_w, hi_w, 300);
+    let mut panel = Panel::new("Lemma 1: ||K − K*|| ≤ f(λ)", "trade-off λ", "f(λ)")
+        .log_axes(true, true)
+        .with_legend(LegendPosition::UpperLeft)
+        .with_series(
+            Series::line("f(λ)", grid.iter().map(|&l| (l, b.f(l))).collect()).with_color(C_DATA),
+        )
+        .with_series(
+            Series::line(
+                "√(λ/q): O(√λ) as λ → 0",
+                grid.iter().map(|&l| (l, (l / q).sqrt())).collect(),
+            )
+            .with_line(Line::Dashed)
+            .with_color(C_STAR),
+        );
+    if c > 0.0 {
+        panel = panel.with_series(
+            Series::line(
+                "2cλ/q: O(λ) as λ → ∞",
+                grid.iter().map(|&l| (l, 2.0 * c * l / q)).collect(),
+            )
+            .with_line(Line::Dotted)
+            .with_color(C_STAR),
+        );
+    }
+    let dist = |sel: &dyn Fn(&SweepPoint) -> Option<&ObjectiveOutcome>| -> Vec<(f64, f64)> {
+        pts.iter()
+            .filter_map(|p| {
+                sel(p).and_then(|o| {
+                    o.gain_distance
+                        .map(|d| (o.checked_lambda.unwrap_or(p.lambda), d))
+                })
+            })
+            .collect()
+    };
+    if report.trace_method.is_some() {
+        let d = dist(&trace_of);
+        panel = panel.with_series(
+            Series::markers("||K − K*||, Problem 1 designs", d, Marker::Circle).with_color(C_BOUND),
+        );
+    }
+    if report.trace_inverse_method.is_some() {
+        let d = dist(&inverse_of);
+        panel = panel.with_series(
+            Series::markers("||K − K*||, Problem 2 designs", d, Marker::Triangle)
+                .with_color(C_PROP),
+        );
+    }
+    if b.lambda_star >= lo_w && b.lambda_star <= hi_w {
+        panel.vlines.push(VLine {
+            x: b.lambda_star,
+            label: format!("λ* = {} (Theorem 2.2)", plot::tick_label(b.lambda_star)),
+            color: C_WARN,
+        });
+    }
+    let mut fig = Figure::row(
+        Some(format!(
+            "{}: the gain-distance bound f(λ) of Lemma 1",
+            report.name.as_deref().unwrap_or("problem")
+        )),
+        vec![panel],
+    );
+    fig.panel_size = (820, 560);
+    fig
+}
