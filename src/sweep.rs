@@ -8,7 +8,9 @@
 
 use crate::Mat;
 use crate::bounds::{Bounds, BoundsError};
-use crate::design::{self, DesignError, DesignResult, DesignSpec, Method, Objective, Status};
+use crate::design::{
+    self, DesignError, DesignResult, DesignSpec, Hooks, Method, Objective, Status,
+};
 use crate::linalg::{self, LinalgError};
 use crate::lqr::Lqr;
 use crate::metrics;
@@ -459,7 +461,7 @@ pub fn run_points(
                 ..spec.design.clone()
             };
             let start = Instant::now();
-            let r = design::solve_with(problem, nominal, &ds, &mut |_| {})
+            let r = design::solve_with(problem, nominal, &ds, Hooks::default())
                 .map_err(|e| format!("design failed: {e}"));
             let out = ObjectiveOutcome::of(
                 problem,

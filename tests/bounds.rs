@@ -9,7 +9,7 @@
 
 use advobs::Mat;
 use advobs::bounds::{self, Bounds};
-use advobs::design::{DesignSpec, Method, Objective, solve_with};
+use advobs::design::{DesignSpec, Hooks, Method, Objective, solve_with};
 use advobs::linalg;
 use advobs::lqr::{Lqr, lqr_for};
 use advobs::metrics;
@@ -128,7 +128,7 @@ fn problem2_with(
             epsilon: eps,
             ..DesignSpec::default()
         };
-        match solve_with(p, l, &spec, &mut |_| {}) {
+        match solve_with(p, l, &spec, Hooks::default()) {
             Ok(r) => return Some((method, r.metrics.k)),
             Err(e) if e.is_input_error() => continue, // method not available
             Err(e) => panic!("Problem 2 ({method:?}) failed at lambda = {lambda}: {e}"),
@@ -145,7 +145,7 @@ fn problem1(p: &Problem, l: &Lqr, lambda: f64, eps: f64) -> (Mat, f64) {
         epsilon: eps,
         ..DesignSpec::default()
     };
-    let r = solve_with(p, l, &spec, &mut |_| {}).unwrap();
+    let r = solve_with(p, l, &spec, Hooks::default()).unwrap();
     (r.metrics.k, r.metrics.trace_wv)
 }
 

@@ -17,7 +17,7 @@ use super::simulate::{
 };
 use super::{CliError, Outcome};
 use crate::adversary::Summary;
-use crate::design::{DesignResult, DesignSpec, Method, Objective};
+use crate::design::{DesignResult, DesignSpec, Hooks, Method, Objective};
 use crate::report::paper::{Block, Document, FigureRef, Table};
 use crate::report::plot;
 use crate::report::trajectories::{self, Run, Window};
@@ -186,7 +186,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             method: Some(method),
             ..spec.clone()
         };
-        crate::design::solve_with(&problem, &nominal, &spec, &mut |_| {}).map_err(design_error)
+        crate::design::solve_with(&problem, &nominal, &spec, Hooks::default()).map_err(design_error)
     };
     let (d1, d2) = rayon::join(
         || run(Objective::Trace, m1),

@@ -4,7 +4,7 @@ use super::common::{self, load_problem, positive_param, to_json};
 use super::lqr::metrics_text;
 use super::{CliError, Outcome};
 use crate::design::trace_inverse_ccp::Split;
-use crate::design::{self, DesignError, DesignResult, DesignSpec, Method, Objective};
+use crate::design::{self, DesignError, DesignResult, DesignSpec, Hooks, Method, Objective};
 use crate::model::Problem;
 use crate::report::table;
 use std::path::PathBuf;
@@ -135,7 +135,8 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let spec = spec(&args, &problem)?;
     let nominal = crate::lqr::lqr_for(&problem)
         .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
-    let r = design::solve_with(&problem, &nominal, &spec, &mut |_| {}).map_err(design_error)?;
+    let r =
+        design::solve_with(&problem, &nominal, &spec, Hooks::default()).map_err(design_error)?;
     let verdict = r.verdict();
     let json = to_json(&r)?;
     if let Some(path) = &args.out {

@@ -17,7 +17,7 @@ use super::{CliError, Outcome};
 use crate::adversary::{
     self, AdversaryRun, NoiseSettings, Scenario, SimulationError, SimulationSettings,
 };
-use crate::design::{DesignResult, DesignSpec, Method, Objective};
+use crate::design::{DesignResult, DesignSpec, Hooks, Method, Objective};
 use crate::lqr::Lqr;
 use crate::model::Problem;
 use crate::report::plot;
@@ -866,7 +866,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
                 args.delta,
                 args.max_iterations,
             )?;
-            let r = crate::design::solve_with(&problem, &nominal, &spec, &mut |_| {})
+            let r = crate::design::solve_with(&problem, &nominal, &spec, Hooks::default())
                 .map_err(design_error)?;
             GainChoice {
                 k: r.metrics.k.clone(),

@@ -205,18 +205,29 @@ impl DesignSpec {
 pub fn solve(problem: &Problem, spec: &DesignSpec) -> Result<DesignResult, DesignError> {
     spec.validate()?;
     let nominal = crate::lqr::lqr_for(problem)?;
-    solve_with(problem, &nominal, spec, &mut |_| {})
+    solve_with(problem, &nominal, spec, Hooks::default())
+}
+
+/// What a caller can attach to a run besides the spec. Build it with
+/// `Hooks { on_iteration: Some(&mut f), ..Hooks::default() }` so that fields added later keep
+/// the call compiling.
+#[derive(Default)]
+pub struct Hooks<'a> {
+    /// Called with each iteration's record as soon as it is known (Algorithm 2; the other
+    /// methods report their history in the result).
+    pub on_iteration: Option<&'a mut dyn FnMut(&IterationRecord)>,
 }
 
 /// [`solve`] for a known nominal design `nominal` (the LQR design of `problem`, e.g. shared by
-/// the points of a sweep), calling `on_iteration` with each iteration's record as soon as it is
-/// known (Algorithm 2 only; the other methods report their history in the result).
+/// the points of a sweep), with `hooks` attached.
 pub fn solve_with(
     problem: &Problem,
     nominal: &Lqr,
     spec: &DesignSpec,
-    on_iteration: &mut dyn FnMut(&IterationRecord),
+    hooks: Hooks<'_>,
 ) -> Result<DesignResult, DesignError> {
+    let mut ignore = |_: &IterationRecord| {};
+    let on_iteration = hooks.on_iteration.unwrap_or(&mut ignore);
     spec.validate()?;
     let lambda = spec.absolute_lambda(nominal.cost)?;
     match spec.method() {
