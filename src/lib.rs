@@ -16,7 +16,7 @@
 //! use advobs::design::{self, DesignSpec, Objective};
 //! use advobs::model::Problem;
 //!
-//! let problem = Problem::load("examples/intuitive.toml").unwrap();
+//! let problem = Problem::load("examples/intuitive.toml".as_ref()).unwrap();
 //! let spec = DesignSpec {
 //!     objective: Objective::TraceInverse, // Problem 2, by Algorithm 2 (the default method)
 //!     lambda: Some(0.01),

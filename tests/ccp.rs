@@ -390,7 +390,7 @@ fn retries_recover_from_a_failed_subproblem_and_failures_are_reported() {
     // Without retries the first subproblem fails: an error, not a silent K*.
     s.retries = 0;
     match ccp::solve(&p, &nominal, 0.01, &s) {
-        Err(DesignError::Failed(msg)) => assert!(msg.contains("first subproblem"), "{msg}"),
+        Err(DesignError::FirstSubproblem { reason }) => assert!(!reason.is_empty()),
         other => panic!("expected a failure, got {other:?}"),
     }
 }

@@ -129,8 +129,8 @@ fn decoder_is_total() {
 // The bugs the fuzzer found, on the decoded inputs.
 
 use advobs::Mat;
-use advobs::design::DesignError;
 use advobs::design::trace_dual::{self, DualSettings};
+use advobs::design::{DesignError, DualSearchError};
 use advobs::linalg::{self, LinalgError};
 use advobs::model::Problem;
 
@@ -218,7 +218,7 @@ fn dual_search_with_overflowing_c_is_an_error() {
     let nominal = advobs::lqr::lqr_for(&p).expect("LQR does not involve C");
     within("dual search", 60, move || {
         let r = trace_dual::solve(&p, &nominal, 1e-3, &DualSettings::default());
-        assert!(matches!(r, Err(DesignError::Failed(_))), "{r:?}");
+        assert!(matches!(r, Err(DesignError::DualSearch(_))), "{r:?}");
     });
 }
 
@@ -242,7 +242,7 @@ fn dual_search_with_subnormal_q_terminates() {
     within("dual search", 60, move || {
         let r = trace_dual::solve(&p, &nominal, 1.125, &DualSettings::default());
         match r {
-            Err(DesignError::Failed(msg)) => assert!(msg.contains("not finite"), "{msg}"),
+            Err(DesignError::DualSearch(DualSearchError::RangeNotFinite { .. })) => {}
             other => panic!("expected a typed failure, got {other:?}"),
         }
     });

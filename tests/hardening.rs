@@ -366,7 +366,7 @@ fn lambda_huge_both_problems() {
         Ok(d) => {
             check_dual(&p, &nominal, lambda, &d);
         }
-        Err(e) => assert!(matches!(e, DesignError::Failed(_)), "{e}"),
+        Err(e) => assert!(matches!(e, DesignError::DualSearch(_)), "{e}"),
     }
     let eps = 1e-4;
     let g = gradient(&p, &nominal, lambda, eps, 200);

@@ -99,10 +99,10 @@ fn intuitive_example_loads() {
 fn admire_example_loads_with_the_json_matrices() {
     let p = Problem::load(&manifest("examples/admire.toml")).unwrap();
     assert_eq!((p.n(), p.m(), p.p()), (5, 7, 3));
-    // A and B are bit-for-bit the ones in the shared data file (shared/ sits beside the
-    // checkout).
-    let text = std::fs::read_to_string(manifest("../shared/data/admire.json"))
-        .expect("../shared/data/admire.json");
+    // A and B are bit-for-bit the ones in the shared ADMIRE data file (tests/data/admire.json
+    // is a byte-for-byte copy of it; tests read nothing outside the repository).
+    let text = std::fs::read_to_string(manifest("tests/data/admire.json"))
+        .expect("tests/data/admire.json");
     let json: serde_json::Value = serde_json::from_str(&text).unwrap();
     let to_mat = |v: &serde_json::Value| -> Mat {
         let r: Vec<Vec<f64>> = serde_json::from_value(v.clone()).unwrap();

@@ -320,6 +320,37 @@ pub enum DesignError {
     /// The conic solver failed or returned a non-optimal status.
     #[error("SDP: {0}")]
     Sdp(#[from] crate::sdp::SdpError),
+    /// The dual search could not bracket the multiplier `nu*`.
+    #[error("dual search: {0}")]
+    DualSearch(DualSearchError),
+    /// A matrix the method inverts is not positive definite.
+    #[error("{what} is not positive definite{context}")]
+    NotPositiveDefinite {
+        /// Which matrix (`V`, `R`, `W_eps`).
+        what: &'static str,
+        /// Where (`""`, `" at K*"`, ...).
+        context: &'static str,
+    },
+    /// Problem 2's regularised Gramian at `K*` could not be computed.
+    #[error("W_eps(K*) could not be computed (is A + BK* Hurwitz?)")]
+    NominalGramian,
+    /// An SDP could not be built.
+    #[error("building {what}: {source}")]
+    Build {
+        /// Which program (e.g. `(27)`, Algorithm 2's subproblem).
+        what: &'static str,
+        /// The modelling layer's error.
+        source: crate::sdp::SdpError,
+    },
+    /// Algorithm 2's first subproblem failed (no feasible iterate beyond `K*` exists to return).
+    #[error("the first subproblem (27) failed: {reason}")]
+    FirstSubproblem {
+        /// The conic solver's account.
+        reason: String,
+    },
+    /// Algorithm 1's SDP returned a singular `S`, so `K = X S^-1` is undefined.
+    #[error("Algorithm 1: the SDP's S is singular, K = X S^-1 undefined")]
+    SingularS,
     /// The method failed without any usable (feasible) result.
     #[error("{0}")]
     Failed(String),
@@ -337,6 +368,34 @@ impl DesignError {
                 | DesignError::MethodObjective { .. }
         )
     }
+}
+
+/// Why the dual search could not bracket `nu*`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DualSearchError {
+    /// The multiplier range `[scale / range, scale * range]` overflows.
+    #[error(
+        "the multiplier range [{lo:e}, {hi:e}] (scale ||C'C|| / ||Q|| = {scale:e}, range {range:e}) \
+         is not finite"
+    )]
+    RangeNotFinite {
+        /// Lower end.
+        lo: f64,
+        /// Upper end.
+        hi: f64,
+        /// `||C'C|| / ||Q||`.
+        scale: f64,
+        /// The relative range of the search.
+        range: f64,
+    },
+    /// The excess stays above `lambda` for every multiplier in range.
+    #[error("the excess stays above lambda = {lambda:e} up to nu = {nu_max:.3e}")]
+    ExcessAboveLambda {
+        /// The trade-off asked for.
+        lambda: f64,
+        /// The largest multiplier tried.
+        nu_max: f64,
+    },
 }
 
 /// Check that a design parameter is positive and finite.

@@ -33,7 +33,7 @@ pub const DEFAULT_CCP_SPLIT: Split = Split::Whitened;
 /// use advobs::design::{self, DesignSpec, Objective};
 /// use advobs::model::Problem;
 ///
-/// let problem = Problem::load("examples/intuitive.toml").unwrap();
+/// let problem = Problem::load("examples/intuitive.toml".as_ref()).unwrap();
 /// let spec = DesignSpec {
 ///     objective: Objective::Trace,
 ///     lambda: Some(0.01),

@@ -22,7 +22,10 @@
 //! The root finder is Brent's method on `s = ln nu` for `ln(excess(s)) - ln(lambda)`, which is
 //! nearly linear in `s` (`excess ~ nu^-2` for large `nu`), after an automatic bracket search.
 
-use super::{DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive};
+use super::{
+    DesignError, DesignResult, DualSearchError, Method, Objective, SolverInfo, Status,
+    check_positive,
+};
 use crate::Mat;
 use crate::linalg::{self, LinalgError};
 use crate::lqr::Lqr;
@@ -129,13 +132,12 @@ pub fn solve(
     let (s_lo, s_hi) = ((scale / settings.range).ln(), (scale * settings.range).ln());
     if !(s_lo.is_finite() && s_hi.is_finite() && s_lo < s_hi) {
         // Also guards the bracketing loops below, which step s by 2 until they pass s_hi.
-        return Err(DesignError::Failed(format!(
-            "dual search: the multiplier range [{:e}, {:e}] (scale ||C'C|| / ||Q|| = {scale:e}, \
-             range {:e}) is not finite",
-            scale / settings.range,
-            scale * settings.range,
-            settings.range
-        )));
+        return Err(DesignError::DualSearch(DualSearchError::RangeNotFinite {
+            lo: scale / settings.range,
+            hi: scale * settings.range,
+            scale,
+            range: settings.range,
+        }));
     }
     let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
@@ -163,10 +165,12 @@ pub fn solve(
         loop {
             s += 2.0;
             if s > s_hi {
-                return Err(DesignError::Failed(format!(
-                    "dual search: the excess stays above lambda = {lambda:e} up to nu = {:.3e}",
-                    s_hi.exp()
-                )));
+                return Err(DesignError::DualSearch(
+                    DualSearchError::ExcessAboveLambda {
+                        lambda,
+                        nu_max: s_hi.exp(),
+                    },
+                ));
             }
             let p = eval(s, &mut solves)?;
             if f(&p) <= 0.0 {

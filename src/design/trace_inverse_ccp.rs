@@ -193,10 +193,16 @@ impl<'a> Context<'a> {
         epsilon: f64,
     ) -> Result<Self, DesignError> {
         let n = problem.n();
-        let v_inv = linalg::psd::spd_inverse(&problem.v)
-            .ok_or_else(|| DesignError::Failed("V is not positive definite".to_string()))?;
-        let r_inv = linalg::psd::spd_inverse(&problem.r)
-            .ok_or_else(|| DesignError::Failed("R is not positive definite".to_string()))?;
+        let v_inv =
+            linalg::psd::spd_inverse(&problem.v).ok_or(DesignError::NotPositiveDefinite {
+                what: "V",
+                context: "",
+            })?;
+        let r_inv =
+            linalg::psd::spd_inverse(&problem.r).ok_or(DesignError::NotPositiveDefinite {
+                what: "R",
+                context: "",
+            })?;
         let ctc = linalg::symmetrize(&(problem.c.transpose() * &problem.c));
         let g_eps = &ctc + Mat::identity(n, n) * epsilon;
         let g_sqrt = linalg::sym_sqrt(&g_eps);
@@ -403,7 +409,10 @@ fn build(
 ) -> Result<(Model, Handles), DesignError> {
     let pr = ctx.problem;
     let (n, m) = (pr.n(), pr.m());
-    let sdp = |e: crate::sdp::SdpError| DesignError::Failed(format!("building (17): {e}"));
+    let sdp = |source: crate::sdp::SdpError| DesignError::Build {
+        what: "(27)",
+        source,
+    };
     let r2 = std::f64::consts::FRAC_1_SQRT_2;
     let mut model = Model::new();
     let kv = model.mat_var(m, n);
@@ -684,9 +693,7 @@ pub fn solve_with_progress(
     // Remark 5: K_0 = K*, P_0 = P*, Y_0 = W_eps(K*)^-1.
     let e0 = ctx.evaluate(&nominal.k);
     let (Some(y0), true) = (e0.y.clone(), e0.feasible) else {
-        return Err(DesignError::Failed(
-            "W_eps(K*) could not be computed (is A + BK* Hurwitz?)".to_string(),
-        ));
+        return Err(DesignError::NominalGramian);
     };
     let mut lin = LinPoint {
         k: nominal.k.clone(),
@@ -711,9 +718,7 @@ pub fn solve_with_progress(
                 Err((msg, ip)) => {
                     ip_total += ip;
                     if j == 1 {
-                        return Err(DesignError::Failed(format!(
-                            "the first subproblem (17) failed: {msg}"
-                        )));
+                        return Err(DesignError::FirstSubproblem { reason: msg });
                     }
                     notes.push(format!(
                     "subproblem {j} failed after {} retries: {msg}; returning the best feasible \

@@ -132,9 +132,7 @@ pub fn solve(
         ));
     };
     let sv = sol.matrix(&s);
-    let si = linalg::psd::spd_inverse(&sv).ok_or_else(|| {
-        DesignError::Failed("Algorithm 1: the SDP's S is singular, K = X S^-1 undefined".into())
-    })?;
+    let si = linalg::psd::spd_inverse(&sv).ok_or(DesignError::SingularS)?;
     let k: Mat = sol.matrix(&x) * si;
     let met = metrics::evaluate(problem, nominal, &k, settings.epsilon)?;
     let slack = lambda - met.lq_excess;
