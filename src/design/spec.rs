@@ -3,8 +3,8 @@
 //! package, the sweep and reproduce engines) builds a `DesignSpec` and calls [`solve`]; none of
 //! them holds a default, a method choice or a certification rule of its own.
 
-use super::trace_inverse_ccp::{self, CcpSettings, Split};
 use super::gradient::{self, GradientSettings};
+use super::trace_inverse_ccp::{self, CcpSettings, Split};
 use super::{DesignError, DesignResult, IterationRecord, Method, Objective, trace_dual, trace_sdp};
 use crate::lqr::Lqr;
 use crate::model::Problem;
@@ -240,8 +240,6 @@ pub fn solve_with(
             &spec.ccp_settings(),
             on_iteration,
         ),
-        Method::Gradient => {
-            gradient::solve(problem, nominal, lambda, &spec.gradient_settings())
-        }
+        Method::Gradient => gradient::solve(problem, nominal, lambda, &spec.gradient_settings()),
     }
 }
