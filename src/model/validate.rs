@@ -1,0 +1,290 @@
+//! Numerical validation of a problem (shared by problem files and [`Problem::new`]): shapes,
+//! finiteness, symmetry, definiteness, the optional tables and the PBH stabilizability test.
+
+use super::{
+    Controllability, DesignDefaults, ModelError, PD_TOL, PSD_TOL, Problem, SYMMETRY_TOL,
+    SimulationDefaults,
+};
+use crate::Mat;
+use crate::linalg::{self, pbh};
+
+#[allow(clippy::too_many_arguments)]
+pub(super) fn validate(
+    file: &str,
+    name: Option<String>,
+    a: Mat,
+    b: Mat,
+    c: Mat,
+    q: Mat,
+    r: Mat,
+    v: Mat,
+    design: DesignDefaults,
+    simulation: SimulationDefaults,
+) -> Result<Problem, ModelError> {
+    for (m, key) in [
+        (&a, "plant.A"),
+        (&b, "plant.B"),
+        (&c, "adversary.C"),
+        (&q, "weights.Q"),
+        (&r, "weights.R"),
+        (&v, "weights.V"),
+    ] {
+        check_entries(file, m, key)?;
+    }
+    check_a(file, &a)?;
+    let n = a.nrows();
+    check_b(file, &b, n)?;
+    let m = b.ncols();
+    if c.ncols() != n {
+        return Err(dim(
+            file,
+            "adversary.C",
+            format!("{n} columns"),
+            &c,
+            format!("one column per state; A is {n} x {n}"),
+        ));
+    }
+    for (mat, key, d, what) in [
+        (&q, "weights.Q", n, "n = number of states"),
+        (&r, "weights.R", m, "m = number of inputs, the columns of B"),
+        (&v, "weights.V", n, "n = number of states"),
+    ] {
+        if mat.nrows() != d || mat.ncols() != d {
+            return Err(dim(file, key, format!("{d} x {d}"), mat, what.to_string()));
+        }
+    }
+    let q = symmetric(file, q, "weights.Q")?;
+    let r = symmetric(file, r, "weights.R")?;
+    let v = symmetric(file, v, "weights.V")?;
+    check_psd(file, &q, "weights.Q")?;
+    check_pd(file, &r, "weights.R")?;
+    check_pd(file, &v, "weights.V")?;
+    check_design(file, &design)?;
+    check_simulation(file, &simulation, n)?;
+    let controllability = controllability(file, &a, &b)?;
+    Ok(Problem {
+        name,
+        a,
+        b,
+        c,
+        q,
+        r,
+        v,
+        design,
+        simulation,
+        origin: file.to_string(),
+        controllability,
+    })
+}
+
+/// Non-empty and finite (first non-finite entry reported with its 1-based position).
+pub(super) fn check_entries(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
+    if m.is_empty() {
+        return Err(ModelError::Empty {
+            file: file.to_string(),
+            key: key.to_string(),
+        });
+    }
+    for i in 0..m.nrows() {
+        for j in 0..m.ncols() {
+            let x = m[(i, j)];
+            if !x.is_finite() {
+                return Err(ModelError::NonFinite {
+                    file: file.to_string(),
+                    key: key.to_string(),
+                    row: i + 1,
+                    col: j + 1,
+                    value: x,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn check_a(file: &str, a: &Mat) -> Result<(), ModelError> {
+    if a.nrows() != a.ncols() {
+        return Err(dim(
+            file,
+            "plant.A",
+            "a square n x n matrix".into(),
+            a,
+            "A is the state matrix".into(),
+        ));
+    }
+    Ok(())
+}
+
+pub(super) fn check_b(file: &str, b: &Mat, n: usize) -> Result<(), ModelError> {
+    if b.nrows() != n {
+        return Err(dim(
+            file,
+            "plant.B",
+            format!("{n} rows"),
+            b,
+            format!("one row per state; A is {n} x {n}"),
+        ));
+    }
+    Ok(())
+}
+
+fn dim(file: &str, key: &str, expected: String, got: &Mat, reason: String) -> ModelError {
+    ModelError::Dimension {
+        file: file.to_string(),
+        key: key.to_string(),
+        expected,
+        got: format!("{} x {}", got.nrows(), got.ncols()),
+        reason,
+    }
+}
+
+/// Symmetric to [`SYMMETRY_TOL`] relative to `max|M|`; returns `(M + M') / 2`.
+fn symmetric(file: &str, m: Mat, key: &str) -> Result<Mat, ModelError> {
+    let scale = m.amax();
+    let tol = SYMMETRY_TOL * scale;
+    for i in 0..m.nrows() {
+        for j in (i + 1)..m.ncols() {
+            if (m[(i, j)] - m[(j, i)]).abs() > tol {
+                return Err(ModelError::NotSymmetric {
+                    file: file.to_string(),
+                    key: key.to_string(),
+                    row: i + 1,
+                    col: j + 1,
+                    upper: m[(i, j)],
+                    lower: m[(j, i)],
+                });
+            }
+        }
+    }
+    Ok(linalg::symmetrize(&m))
+}
+
+fn check_psd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
+    let ev = linalg::sym_eigenvalues(m);
+    let min = ev.last().copied().unwrap_or(0.0);
+    let max_abs = ev.iter().fold(0.0f64, |acc, x| acc.max(x.abs()));
+    let tol = PSD_TOL * max_abs.max(1.0);
+    if min < -tol || !min.is_finite() {
+        return Err(ModelError::NotPsd {
+            file: file.to_string(),
+            key: key.to_string(),
+            min_eig: min,
+            tol,
+        });
+    }
+    Ok(())
+}
+
+fn check_pd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
+    let ev = linalg::sym_eigenvalues(m);
+    let (max, min) = (
+        ev.first().copied().unwrap_or(0.0),
+        ev.last().copied().unwrap_or(0.0),
+    );
+    if min.is_nan() || min <= PD_TOL * max {
+        return Err(ModelError::NotPd {
+            file: file.to_string(),
+            key: key.to_string(),
+            min_eig: min,
+            max_eig: max,
+        });
+    }
+    Ok(())
+}
+
+fn check_design(file: &str, d: &DesignDefaults) -> Result<(), ModelError> {
+    for (key, v) in [
+        ("design.lambda", d.lambda),
+        ("design.epsilon", d.epsilon),
+        ("design.delta", d.delta),
+    ] {
+        positive(file, key, v)?;
+    }
+    if d.max_iterations == Some(0) {
+        return Err(ModelError::InvalidValue {
+            file: file.to_string(),
+            key: "design.max_iterations".into(),
+            message: "must be at least 1, got 0".into(),
+        });
+    }
+    Ok(())
+}
+
+fn positive(file: &str, key: &str, v: Option<f64>) -> Result<(), ModelError> {
+    match v {
+        Some(x) if !(x.is_finite() && x > 0.0) => Err(ModelError::NotPositive {
+            file: file.to_string(),
+            key: key.to_string(),
+            value: x,
+        }),
+        _ => Ok(()),
+    }
+}
+
+pub(super) fn check_simulation(
+    file: &str,
+    s: &SimulationDefaults,
+    n: usize,
+) -> Result<(), ModelError> {
+    for (key, list) in [
+        ("simulation.x0", &s.x0),
+        ("simulation.observer_poles", &s.observer_poles),
+    ] {
+        let Some(list) = list else { continue };
+        if list.len() != n {
+            return Err(ModelError::Dimension {
+                file: file.to_string(),
+                key: key.to_string(),
+                expected: format!("{n} entries"),
+                got: format!("{}", list.len()),
+                reason: format!("one per state; A is {n} x {n}"),
+            });
+        }
+        if let Some((j, &x)) = list.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(ModelError::NonFinite {
+                file: file.to_string(),
+                key: key.to_string(),
+                row: 1,
+                col: j + 1,
+                value: x,
+            });
+        }
+    }
+    if let Some(poles) = &s.observer_poles
+        && let Some((j, &x)) = poles.iter().enumerate().find(|(_, x)| **x >= 0.0)
+    {
+        return Err(ModelError::InvalidValue {
+            file: file.to_string(),
+            key: "simulation.observer_poles".into(),
+            message: format!(
+                "pole {} = {x:?} is not in the open left half-plane (observer poles must be < 0)",
+                j + 1
+            ),
+        });
+    }
+    positive(file, "simulation.t_end", s.t_end)
+}
+
+/// PBH test: reject unstable uncontrollable modes, record stable ones (Assumption 1).
+fn controllability(file: &str, a: &Mat, b: &Mat) -> Result<Controllability, ModelError> {
+    let numerical = |e: linalg::LinalgError| ModelError::Numerical {
+        file: file.to_string(),
+        key: "plant".into(),
+        message: format!("PBH controllability test: {e}"),
+    };
+    let modes = pbh::uncontrollable_modes(a, b, pbh::DEFAULT_PBH_TOL).map_err(numerical)?;
+    if modes.is_empty() {
+        return Ok(Controllability::Controllable);
+    }
+    let unstable = pbh::unstable_of(a, modes.clone());
+    // Sorted by real part, descending: the first is the most unstable.
+    if let Some(&eigenvalue) = unstable.first() {
+        return Err(ModelError::NotStabilizable {
+            file: file.to_string(),
+            eigenvalue,
+        });
+    }
+    Ok(Controllability::StabilizableOnly {
+        uncontrollable_eigenvalues: modes,
+    })
+}
