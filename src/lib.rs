@@ -46,6 +46,7 @@ pub mod bounds;
 pub mod cli;
 pub mod design;
 pub mod linalg;
+pub mod lowrank;
 pub mod lqr;
 pub mod metrics;
 pub mod model;
