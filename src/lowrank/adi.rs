@@ -427,8 +427,7 @@ pub(crate) fn residual_of(
         }
     });
     let res = lowrank_sym_norm(u.as_ref(), m.as_ref()) / gg;
-    let floor = f64::EPSILON
-        * (2.0 * fz.norm_l2() * z.norm_l2() + g.norm_l2() * g.norm_l2())
+    let floor = f64::EPSILON * (2.0 * fz.norm_l2() * z.norm_l2() + g.norm_l2() * g.norm_l2())
         / g.norm_l2().powi(2).max(f64::MIN_POSITIVE);
     (res, floor)
 }
@@ -463,17 +462,16 @@ mod tests {
     #[test]
     fn lr_adi_matches_dense_lyap_real_and_complex_shifts() {
         let n = 60;
-        for (name, a) in [("convection", convection(n)), ("sym", {
-            let c = convection(n);
-            (&c + c.transpose()) * 0.5
-        })] {
+        for (name, a) in [
+            ("convection", convection(n)),
+            ("sym", {
+                let c = convection(n);
+                (&c + c.transpose()) * 0.5
+            }),
+        ] {
             let g = random(n, 2, 7);
-            let mut pool =
-                ShiftPool::new(&from_dense(&a), ShiftPoolSettings::default()).unwrap();
-            for (transpose, op) in [
-                (false, Operator::a(n)),
-                (true, Operator::a_transpose(n)),
-            ] {
+            let mut pool = ShiftPool::new(&from_dense(&a), ShiftPoolSettings::default()).unwrap();
+            for (transpose, op) in [(false, Operator::a(n)), (true, Operator::a_transpose(n))] {
                 let lr = lyap_lr(&mut pool, &op, &g, &AdiSettings::default()).unwrap();
                 let x = &lr.z * lr.z.transpose();
                 let f = if transpose { a.transpose() } else { a.clone() };
@@ -487,7 +485,10 @@ mod tests {
                 assert!(lr.residual < 1e-10, "{name}: {:e}", lr.residual);
                 assert!((lr.residual - rr).abs() < 1e-11, "{} vs {rr}", lr.residual);
                 if name == "convection" {
-                    assert!(lr.shifts.iter().any(|s| s.im != 0.0), "complex shifts expected");
+                    assert!(
+                        lr.shifts.iter().any(|s| s.im != 0.0),
+                        "complex shifts expected"
+                    );
                 }
             }
         }

@@ -30,7 +30,7 @@ pub fn hcat(blocks: &[MatRef<'_, f64>], nrows: usize) -> faer::Mat<f64> {
 /// to working precision without squaring the condition number).
 pub fn qr_r(u: MatRef<'_, f64>) -> faer::Mat<f64> {
     if u.ncols() == 0 || u.nrows() == 0 {
-        return faer::Mat::zeros(0.min(u.nrows()), u.ncols());
+        return faer::Mat::zeros(0, u.ncols());
     }
     let qr = u.qr();
     qr.thin_R().to_owned()

@@ -164,9 +164,9 @@ impl LowRankProblem {
     }
 
     fn lock(&self) -> Result<std::sync::MutexGuard<'_, ShiftPool>, LowRankError> {
-        self.pool
-            .lock()
-            .map_err(|_| LowRankError::Failed("the factorisation pool was poisoned by a panic".into()))
+        self.pool.lock().map_err(|_| {
+            LowRankError::Failed("the factorisation pool was poisoned by a panic".into())
+        })
     }
 
     /// `tr(E' Z Z' E) = ||Z'E||_F^2`.
@@ -196,7 +196,13 @@ impl LowRankLqr {
 pub fn lqr(problem: &LowRankProblem, settings: &RadiSettings) -> Result<LowRankLqr, LowRankError> {
     let mut pool = problem.lock()?;
     let c0 = to_faer(&problem.cq.transpose());
-    let care = care_lr_faer(&mut pool, problem.bh.as_ref(), &problem.l, c0.as_ref(), settings)?;
+    let care = care_lr_faer(
+        &mut pool,
+        problem.bh.as_ref(),
+        &problem.l,
+        c0.as_ref(),
+        settings,
+    )?;
     let cost = problem.trace_v(&care.z);
     Ok(LowRankLqr { care, cost })
 }
@@ -250,7 +256,10 @@ pub struct SolveEvidence {
 }
 
 fn distinct(shifts: &[faer::c64]) -> usize {
-    let mut v: Vec<(u64, u64)> = shifts.iter().map(|s| (s.re.to_bits(), s.im.to_bits())).collect();
+    let mut v: Vec<(u64, u64)> = shifts
+        .iter()
+        .map(|s| (s.re.to_bits(), s.im.to_bits()))
+        .collect();
     v.sort_unstable();
     v.dedup();
     v.len()
@@ -384,7 +393,13 @@ impl Search<'_> {
             }
         });
         let c0 = to_faer(&weight.transpose());
-        let care = care_lr_faer(&mut self.pool, p.bh.as_ref(), &p.l, c0.as_ref(), &self.settings.radi)?;
+        let care = care_lr_faer(
+            &mut self.pool,
+            p.bh.as_ref(),
+            &p.l,
+            c0.as_ref(),
+            &self.settings.radi,
+        )?;
         let k = care.k.clone();
         let (excess, lyap) = excess(&mut self.pool, p, self.nominal, &k, &self.settings.adi)?;
         Ok(Point {
@@ -425,7 +440,11 @@ pub fn solve(
         return Err(LowRankError::Dimension {
             what: "nominal design".into(),
             expected: format!("n = {}, m = {}", problem.n(), problem.m()),
-            got: format!("n = {}, m = {}", nominal.care.z.nrows(), nominal.k().nrows()),
+            got: format!(
+                "n = {}, m = {}",
+                nominal.care.z.nrows(),
+                nominal.k().nrows()
+            ),
         });
     }
     let start = Instant::now();
@@ -442,7 +461,17 @@ pub fn solve(
     if cnorm == 0.0 {
         notes.push("C = 0: the adversary sees nothing and K* is optimal".to_string());
         let k = nominal.k().clone();
-        return finish(&mut search, lambda, k, None, Status::Converged, (0, start), notes);
+        let mut d = finish(
+            &mut search,
+            lambda,
+            k,
+            None,
+            Status::Converged,
+            (0, start),
+            notes,
+        )?;
+        certify(&mut d, lambda);
+        return Ok(d);
     }
     let qnorm = sym_norm2(to_faer(&(&problem.cq * problem.cq.transpose())).as_ref());
     let scale = if qnorm > 0.0 { cnorm / qnorm } else { cnorm };
@@ -580,7 +609,14 @@ pub fn solve(
         Status::MaxIterations
     };
     let solves = search.solves;
-    finish_point(&mut search, lambda, pb, status, (solves, iterations, start), notes)
+    finish_point(
+        &mut search,
+        lambda,
+        pb,
+        status,
+        (solves, iterations, start),
+        notes,
+    )
 }
 
 fn finish_point(
@@ -591,14 +627,22 @@ fn finish_point(
     (solves, iterations, start): (usize, usize, Instant),
     notes: Vec<String>,
 ) -> Result<LowRankDesign, LowRankError> {
-    let mut d = finish(search, lambda, point.k.clone(), Some(point.nu), status, (solves, start), notes)?;
+    let mut d = finish(
+        search,
+        lambda,
+        point.k.clone(),
+        Some(point.nu),
+        status,
+        (solves, start),
+        notes,
+    )?;
     d.iterations = iterations;
     d.lq_excess = point.excess;
     d.constraint_slack = lambda - point.excess;
     d.evidence.riccati = Some(SolveEvidence::from(&point.care));
     d.evidence.excess_lyapunov = Some(SolveEvidence::from(&point.lyap));
-    d.evidence.cost_consistency =
-        (d.lq_cost - (d.lq_cost_optimal + point.excess)).abs() / d.lq_cost.abs().max(f64::MIN_POSITIVE);
+    d.evidence.cost_consistency = (d.lq_cost - (d.lq_cost_optimal + point.excess)).abs()
+        / d.lq_cost.abs().max(f64::MIN_POSITIVE);
     certify(&mut d, lambda);
     Ok(d)
 }
@@ -618,7 +662,10 @@ fn finish(
     let adi = &search.settings.adi;
     let op = Operator::closed_loop_adjoint(&p.b, &k);
     let kl = k.transpose() * &p.l;
-    let g = hcat(&[to_faer(&p.cq.transpose()).as_ref(), to_faer(&kl).as_ref()], n);
+    let g = hcat(
+        &[to_faer(&p.cq.transpose()).as_ref(), to_faer(&kl).as_ref()],
+        n,
+    );
     let cost = lyap_lr_faer(&mut search.pool, &op, g.as_ref(), adi)?;
     let gram = if p.c.nrows() > 0 {
         Some(lyap_lr_faer(
@@ -672,7 +719,6 @@ fn finish(
         notes,
     };
     d.solve_seconds = start.elapsed().as_secs_f64();
-    certify(&mut d, lambda);
     Ok(d)
 }
 
@@ -697,7 +743,10 @@ fn certify(d: &mut LowRankDesign, lambda: f64) {
     let slack_tol = 1e-7 * lambda.max(d.lq_cost_optimal * 1e-12);
     if d.constraint_slack < -slack_tol {
         d.status = Status::NotCertified;
-        d.notes.push(format!("constraint violated: slack {:.3e}", d.constraint_slack));
+        d.notes.push(format!(
+            "constraint violated: slack {:.3e}",
+            d.constraint_slack
+        ));
     }
     if !(ev.cost_consistency <= 1e-6) {
         d.status = Status::NotCertified;

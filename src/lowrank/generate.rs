@@ -100,7 +100,11 @@ fn fdm_2d(grid: usize, f1: impl Fn(f64, f64) -> f64, f2: impl Fn(f64, f64) -> f6
 }
 
 /// Columns: indicator (`average = false`) or mean (`true`) over each region.
-fn regions(grid: usize, regions: &[(f64, f64, f64, f64)], average: bool) -> Result<Mat, LowRankError> {
+fn regions(
+    grid: usize,
+    regions: &[(f64, f64, f64, f64)],
+    average: bool,
+) -> Result<Mat, LowRankError> {
     let n = grid * grid;
     let h = 1.0 / (grid + 1) as f64;
     let mut m = Mat::zeros(n, regions.len());
@@ -175,7 +179,10 @@ pub fn heat2d(grid: usize, inputs: usize, outputs: usize) -> Result<SparseModel,
     check_count("outputs", outputs, 8)?;
     let a = fdm_2d(grid, |_, _| 0.0, |_, _| 0.0);
     square_model(
-        format!("heat2d N={grid} (n={}), m={inputs}, p={outputs}", grid * grid),
+        format!(
+            "heat2d N={grid} (n={}), m={inputs}, p={outputs}",
+            grid * grid
+        ),
         a,
         grid,
         inputs,
@@ -326,7 +333,10 @@ mod tests {
         let s = |i: f64| (i * std::f64::consts::PI * h / 2.0).sin().powi(2);
         let top = -4.0 / (h * h) * (s(1.0) + s(1.0));
         assert!((ev[0] - top).abs() < 1e-9 * top.abs());
-        assert_eq!((m.b.ncols(), m.c.nrows(), m.cq.nrows(), m.e.ncols()), (2, 3, 2, 3));
+        assert_eq!(
+            (m.b.ncols(), m.c.nrows(), m.cq.nrows(), m.e.ncols()),
+            (2, 3, 2, 3)
+        );
         assert!((m.c.row(0).sum() - 1.0).abs() < 1e-14);
     }
 

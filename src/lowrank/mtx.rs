@@ -123,7 +123,11 @@ pub fn parse(text: &str, origin: &str) -> Result<MtxMatrix, LowRankError> {
     };
     let (c, object) = field("object", "matrix")?;
     if object != "matrix" {
-        return Err(p.err(lno, c, format!("object '{object}' is not supported (only 'matrix')")));
+        return Err(p.err(
+            lno,
+            c,
+            format!("object '{object}' is not supported (only 'matrix')"),
+        ));
     }
     let (c, format) = field("format", "coordinate or array")?;
     let format = match format.as_str() {
@@ -168,7 +172,11 @@ pub fn parse(text: &str, origin: &str) -> Result<MtxMatrix, LowRankError> {
         "symmetric" => Symmetry::Symmetric,
         "skew-symmetric" => Symmetry::Skew,
         "hermitian" => {
-            return Err(p.err(lno, c, "symmetry 'hermitian' needs complex values: not supported"));
+            return Err(p.err(
+                lno,
+                c,
+                "symmetry 'hermitian' needs complex values: not supported",
+            ));
         }
         other => {
             return Err(p.err(
@@ -179,7 +187,11 @@ pub fn parse(text: &str, origin: &str) -> Result<MtxMatrix, LowRankError> {
         }
     };
     if let Some((c, t)) = toks.next() {
-        return Err(p.err(lno, c, format!("unexpected '{t}' after the banner's four fields")));
+        return Err(p.err(
+            lno,
+            c,
+            format!("unexpected '{t}' after the banner's four fields"),
+        ));
     }
 
     // Size line (after comments and blank lines).
@@ -209,9 +221,9 @@ pub fn parse(text: &str, origin: &str) -> Result<MtxMatrix, LowRankError> {
     }
     let mut dims = [0usize; 3];
     for (k, &(c, t)) in size.iter().enumerate() {
-        dims[k] = t.parse::<usize>().map_err(|_| {
-            p.err(lno, c, format!("'{t}' is not a non-negative integer"))
-        })?;
+        dims[k] = t
+            .parse::<usize>()
+            .map_err(|_| p.err(lno, c, format!("'{t}' is not a non-negative integer")))?;
     }
     let (nrows, ncols) = (dims[0], dims[1]);
     if symmetry != Symmetry::General && nrows != ncols {
@@ -228,7 +240,13 @@ pub fn parse(text: &str, origin: &str) -> Result<MtxMatrix, LowRankError> {
     }
 }
 
-fn parse_value(p: &Parser, line: usize, column: usize, t: &str, at: &str) -> Result<f64, LowRankError> {
+fn parse_value(
+    p: &Parser,
+    line: usize,
+    column: usize,
+    t: &str,
+    at: &str,
+) -> Result<f64, LowRankError> {
     let v: f64 = t
         .parse()
         .map_err(|_| p.err(line, column, format!("'{t}' is not a real number ({at})")))?;
@@ -270,7 +288,11 @@ fn parse_coordinate<'a>(
             let bound = if k == 0 { nrows } else { ncols };
             let what = if k == 0 { "row" } else { "column" };
             let i = s.parse::<usize>().map_err(|_| {
-                p.err(lno, c, format!("{what} index '{s}' is not a positive integer"))
+                p.err(
+                    lno,
+                    c,
+                    format!("{what} index '{s}' is not a positive integer"),
+                )
             })?;
             if i == 0 || i > bound {
                 return Err(p.err(
@@ -346,7 +368,11 @@ fn parse_coordinate<'a>(
         }
     }
     let a = SparseMat::try_new_from_triplets(nrows, ncols, &triplets).map_err(|e| {
-        p.err(size_line, 1, format!("cannot build the sparse matrix: {e:?}"))
+        p.err(
+            size_line,
+            1,
+            format!("cannot build the sparse matrix: {e:?}"),
+        )
     })?;
     Ok(MtxMatrix::Sparse(a))
 }
@@ -377,9 +403,7 @@ fn parse_array<'a>(
                 return Err(p.err(
                     lno,
                     c,
-                    format!(
-                        "more values than the {expected} that a {nrows} x {ncols} array holds"
-                    ),
+                    format!("more values than the {expected} that a {nrows} x {ncols} array holds"),
                 ));
             }
             let v = parse_value(p, lno, c, t, &format!("entry ({}, {})", i + 1, j + 1))?;
@@ -520,7 +544,10 @@ mod tests {
             panic!("sparse expected")
         };
         let d = crate::lowrank::sparse::to_dense(&a);
-        assert_eq!(d, Mat::from_row_slice(2, 3, &[1.5, 0.4, 0.0, 0.0, 0.0, -2.0]));
+        assert_eq!(
+            d,
+            Mat::from_row_slice(2, 3, &[1.5, 0.4, 0.0, 0.0, 0.0, -2.0])
+        );
         let s = "%%MatrixMarket matrix coordinate integer symmetric\n2 2 2\n1 1 3\n2 1 4\n";
         let MtxMatrix::Sparse(a) = parse(s, "s").unwrap() else {
             panic!("sparse expected")
@@ -581,7 +608,10 @@ mod tests {
         assert!(m.contains("non-finite"), "{m}");
         let (l, _, m) = err(&format!("{h}2 2 2\n1 1 1\n1 1 2\n"));
         assert_eq!(l, 4);
-        assert!(m.contains("duplicate entry (1, 1), first given on line 3"), "{m}");
+        assert!(
+            m.contains("duplicate entry (1, 1), first given on line 3"),
+            "{m}"
+        );
         let (l, _, m) = err(&format!("{h}2 2 3\n1 1 1\n2 2 2\n"));
         assert_eq!(l, 5);
         assert!(m.contains("declares 3"), "{m}");

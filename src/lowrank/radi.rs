@@ -32,10 +32,10 @@
 
 use super::LowRankError;
 use super::adi::Operator;
-use faer::linalg::solvers::DenseSolveCore;
 use super::dense::{all_finite, gram_norm2, hcat, lowrank_sym_norm, orth, to_faer, to_mat};
 use super::sparse::{ShiftPool, Solved, apply};
 use crate::Mat;
+use faer::linalg::solvers::DenseSolveCore;
 use faer::{MatRef, c64};
 use std::time::Instant;
 
@@ -127,11 +127,11 @@ pub(crate) fn b_hat(b: &Mat, r: &Mat) -> Result<(faer::Mat<f64>, Mat), LowRankEr
     })?;
     let l = chol.l();
     // Bh' = L^-1 B'
-    let bht = l
-        .solve_lower_triangular(&b.transpose())
-        .ok_or_else(|| LowRankError::RNotPositive {
-            reason: "R is singular".into(),
-        })?;
+    let bht =
+        l.solve_lower_triangular(&b.transpose())
+            .ok_or_else(|| LowRankError::RNotPositive {
+                reason: "R is singular".into(),
+            })?;
     Ok((to_faer(&bht.transpose()), l))
 }
 
@@ -351,11 +351,7 @@ fn step(
                 }
             });
             let f2 = faer::Mat::<f64>::from_fn(2 * p, m, |i, j| {
-                if i < p {
-                    vrb[(i, j)]
-                } else {
-                    vib[(i - p, j)]
-                }
+                if i < p { vrb[(i, j)] } else { vib[(i - p, j)] }
             });
             let f3 = faer::Mat::<f64>::from_fn(2 * p, p, |i, j| {
                 let d = if i % p == j { 1.0 } else { 0.0 };
@@ -411,8 +407,7 @@ fn finish(
         });
         let chol = ys.llt(faer::Side::Lower).map_err(|_| LowRankError::Check {
             what: "RADI (low-rank CARE)",
-            message: "a block of Y is not positive definite (rounding broke the iteration)"
-                .into(),
+            message: "a block of Y is not positive definite (rounding broke the iteration)".into(),
         })?;
         let lyt = chol.L().to_owned();
         // Z_b L^-T: solve L X' = Z_b'.
@@ -466,8 +461,7 @@ fn finish(
         });
         let res = lowrank_sym_norm(u.as_ref(), mm.as_ref()) / res0;
         let c2 = c0.norm_l2().powi(2);
-        let floor = f64::EPSILON
-            * (2.0 * az.norm_l2() * z.norm_l2() + zbt.norm_l2().powi(2) + c2)
+        let floor = f64::EPSILON * (2.0 * az.norm_l2() * z.norm_l2() + zbt.norm_l2().powi(2) + c2)
             / c2.max(f64::MIN_POSITIVE);
         (res, floor)
     };
@@ -545,7 +539,10 @@ mod tests {
             assert!(rr < 1e-10, "dense residual {rr:e}");
             assert!((lr.residual - rr).abs() < 1e-11, "{} vs {rr}", lr.residual);
             if c > 0.0 {
-                assert!(lr.shifts.iter().any(|s| s.im != 0.0), "complex shifts expected");
+                assert!(
+                    lr.shifts.iter().any(|s| s.im != 0.0),
+                    "complex shifts expected"
+                );
             }
         }
     }

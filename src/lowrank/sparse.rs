@@ -213,15 +213,14 @@ impl ShiftPool {
         })?;
         let mut diag = Vec::with_capacity(n);
         let col_ptr = full.symbolic().col_ptr();
-        for j in 0..n {
+        for (j, &ptr) in col_ptr.iter().take(n).enumerate() {
             let rows = full.row_idx_of_col_raw(j);
             // unwrap: the diagonal entry was inserted above and the rows are sorted.
             let k = rows.binary_search(&j).unwrap();
-            diag.push(col_ptr[j] + k);
+            diag.push(ptr + k);
         }
-        let symbolic = SymbolicLu::try_new(full.symbolic()).map_err(|e| {
-            LowRankError::Failed(format!("symbolic LU of A + I failed: {e:?}"))
-        })?;
+        let symbolic = SymbolicLu::try_new(full.symbolic())
+            .map_err(|e| LowRankError::Failed(format!("symbolic LU of A + I failed: {e:?}")))?;
         let symmetric = is_symmetric(a);
         let (pattern, values) = full.into_parts();
         Ok(Self {
@@ -348,10 +347,9 @@ impl ShiftPool {
                 Solved::Real(x)
             }
             Factor::Complex(lu) => {
-                let mut x =
-                    faer::Mat::<c64>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| {
-                        c64::new(rhs[(i, j)], 0.0)
-                    });
+                let mut x = faer::Mat::<c64>::from_fn(rhs.nrows(), rhs.ncols(), |i, j| {
+                    c64::new(rhs[(i, j)], 0.0)
+                });
                 if transpose {
                     lu.solve_transpose_in_place_with_conj(conj, x.as_mut());
                 } else {
@@ -385,11 +383,7 @@ mod tests {
 
     #[test]
     fn shifted_solves_match_dense() {
-        let d = Mat::from_row_slice(
-            3,
-            3,
-            &[-4.0, 1.0, 0.0, 0.5, -3.0, 2.0, 0.0, 1.0, -5.0],
-        );
+        let d = Mat::from_row_slice(3, 3, &[-4.0, 1.0, 0.0, 0.5, -3.0, 2.0, 0.0, 1.0, -5.0]);
         let a = from_dense(&d);
         assert!(!is_symmetric(&a));
         let mut pool = ShiftPool::new(&a, ShiftPoolSettings::default()).unwrap();
@@ -401,12 +395,13 @@ mod tests {
             let mc = m.map(|v| nalgebra::Complex::new(v, 0.0))
                 + Mat::identity(3, 3).map(|v| nalgebra::Complex::new(v, 0.0)) * shift;
             let x = match x {
-                Solved::Real(x) => nalgebra::DMatrix::from_fn(3, 2, |i, j| {
-                    nalgebra::Complex::new(x[(i, j)], 0.0)
-                }),
+                Solved::Real(x) => {
+                    nalgebra::DMatrix::from_fn(3, 2, |i, j| nalgebra::Complex::new(x[(i, j)], 0.0))
+                }
                 Solved::Complex(x) => nalgebra::DMatrix::from_fn(3, 2, |i, j| x[(i, j)]),
             };
-            let bc = nalgebra::DMatrix::from_fn(3, 2, |i, j| nalgebra::Complex::new(b[(i, j)], 0.0));
+            let bc =
+                nalgebra::DMatrix::from_fn(3, 2, |i, j| nalgebra::Complex::new(b[(i, j)], 0.0));
             assert!((mc * x - bc).norm() < 1e-13);
         }
         // A nearby shift reuses the cached factorisation.
