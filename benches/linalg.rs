@@ -5,6 +5,11 @@
 //!
 //! `cargo bench --bench linalg` runs n = 5, 50, 200, 500 in a few minutes on 2 cores; set
 //! `ADVOBS_BENCH_LARGE=1` to add n = 1000 (the size of the dual method's problems).
+//!
+//! `ADVOBS_PEER_DIR=DIR cargo bench --bench linalg -- peer` times `lyap` and `care` on matrices
+//! written by `benches/peer/peer.py` (files `DIR/n<N>_{A,B,Alyap}.txt`, whitespace-separated
+//! rows; `Q = R = I`) instead of the generated ones, so that scipy and advobs solve the same
+//! equations (the script reads criterion's estimates back).
 
 use advobs::Mat;
 use advobs::linalg::{LyapunovSolver, care, care_warm, lyap};
@@ -108,11 +113,64 @@ fn bench_care_warm(c: &mut Criterion) {
     group.finish();
 }
 
+/// A whitespace-separated matrix file (one row per line), as written by `benches/peer/peer.py`.
+fn read_matrix(path: &std::path::Path) -> Mat {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("peer bench: cannot read {}: {e}", path.display()));
+    let rows: Vec<Vec<f64>> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split_whitespace()
+                .map(|v| {
+                    v.parse()
+                        .unwrap_or_else(|e| panic!("peer bench: {}: {v}: {e}", path.display()))
+                })
+                .collect()
+        })
+        .collect();
+    advobs::linalg::dense::from_rows(&rows)
+        .unwrap_or_else(|| panic!("peer bench: {} is ragged", path.display()))
+}
+
+/// The side-by-side comparison with scipy (`benches/peer/peer.py` sets `ADVOBS_PEER_DIR`).
+fn bench_peer(c: &mut Criterion) {
+    let Some(dir) = std::env::var_os("ADVOBS_PEER_DIR") else {
+        return;
+    };
+    let dir = std::path::PathBuf::from(dir);
+    let sizes: Vec<usize> = std::env::var("ADVOBS_PEER_SIZES")
+        .unwrap_or_else(|_| "200,500,1000".into())
+        .split(',')
+        .filter_map(|v| v.trim().parse().ok())
+        .collect();
+    let mut group = c.benchmark_group("peer");
+    group.sampling_mode(criterion::SamplingMode::Flat);
+    group.sample_size(10);
+    group.warm_up_time(Duration::from_millis(100));
+    group.measurement_time(Duration::from_secs(1));
+    for n in sizes {
+        let a = read_matrix(&dir.join(format!("n{n}_A.txt")));
+        let b = read_matrix(&dir.join(format!("n{n}_B.txt")));
+        let al = read_matrix(&dir.join(format!("n{n}_Alyap.txt")));
+        let q = Mat::identity(n, n);
+        let r = Mat::identity(b.ncols(), b.ncols());
+        group.bench_with_input(BenchmarkId::new("lyap", n), &n, |bch, _| {
+            bch.iter(|| lyap(black_box(&al), black_box(&q)).unwrap())
+        });
+        group.bench_with_input(BenchmarkId::new("care", n), &n, |bch, _| {
+            bch.iter(|| care(black_box(&a), &b, &q, &r).unwrap())
+        });
+    }
+    group.finish();
+}
+
 criterion_group!(
     benches,
     bench_lyap,
     bench_lyap_resolve,
     bench_care,
-    bench_care_warm
+    bench_care_warm,
+    bench_peer
 );
 criterion_main!(benches);

@@ -2,7 +2,8 @@
 //!
 //! Random stabilizable systems `A = randn/sqrt(n)`, `m = n/2`, `C` = the first `n/2` states,
 //! `Q = R = V = I`, `lambda = 0.1 J*`. The dual method runs at n = 5, 50, 200, 500, 1000 and the
-//! SDP at n = 5, 10, 20, 40. Set `ADVOBS_BENCH_MAX_N` to skip the larger sizes.
+//! SDP at n = 5, 10, 20, 40. Set `ADVOBS_BENCH_MAX_N` to skip the larger sizes and
+//! `ADVOBS_BENCH_MIN_N` to skip the smaller ones.
 
 use advobs::Mat;
 use advobs::design::trace_dual::{self, DualSettings};
@@ -34,6 +35,13 @@ fn max_n() -> usize {
         .unwrap_or(usize::MAX)
 }
 
+fn min_n() -> usize {
+    std::env::var("ADVOBS_BENCH_MIN_N")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
+
 fn problem1(c: &mut Criterion) {
     let mut group = c.benchmark_group("problem1");
     group.sample_size(10);
@@ -43,7 +51,7 @@ fn problem1(c: &mut Criterion) {
     // would run 55.
     group.sampling_mode(SamplingMode::Flat);
     for n in [5usize, 10, 20, 40, 50, 200, 500, 1000] {
-        if n > max_n() {
+        if n > max_n() || n < min_n() {
             continue;
         }
         let p = random_problem(n, 42 + n as u64);

@@ -18,16 +18,40 @@
 //! penalises the adversary's outputs, `y'y / nu*`, on top of `x'Qx`.**
 //!
 //! The excess is computed without cancellation from Lemma 1's identity:
-//! `(A+BK)'P~ + P~(A+BK) + K~'R K~ = 0`, `K~ = K - K*`, `tr((P - P*) V) = tr(P~ V)`.
-//! The root finder is Brent's method on `s = ln nu` for `ln(excess(s)) - ln(lambda)`, which is
-//! nearly linear in `s` (`excess ~ nu^-2` for large `nu`), after an automatic bracket search.
+//! `(A+BK)'P~ + P~(A+BK) + K~'R K~ = 0`, `K~ = K - K*`, `tr((P - P*) V) = tr(P~ V)`, in its dual
+//! form `E = tr(K~'R K~ S)` with `(A+BK) S + S (A+BK)' + V = 0`.
+//!
+//! **Root finder.** `f(s) = ln(excess(s)) - ln(lambda)` on `s = ln nu` is nearly linear
+//! (`excess ~ nu^-2` for large `nu`), so Newton steps on `s` converge in a few evaluations. The
+//! derivative is exact and cheap: differentiating the CARE `A'X + XA - XGX + Q + C'C/nu = 0`
+//! (`G = B R^-1 B'`) gives `dX/dnu = -W/nu^2` with `W` the observability Gramian of
+//! `(A+BK_nu, C)`, and with `B'P~ + R K~ = -B'W/nu` (from `P_K = X - W/nu`)
+//!
+//! ```text
+//! d excess / d nu = -(2 / nu^3) tr(S W G W),
+//! ```
+//!
+//! one extra Lyapunov solve (`W`) on the factorisation of the closed loop that `S` already uses
+//! ([`LyapunovSolver::pair`]). Newton steps are safeguarded by the bracket (bisection when a step
+//! leaves it or `|f|` does not halve; at most [`MAX_BRACKETING_STEP`] in `s` before a bracket
+//! exists), and Brent's method on the bracket is the fallback when the derivative is unusable.
+//! A CARE is warm-started by Newton–Kleinman with the Benner–Byers exact line search
+//! ([`linalg::riccati::care_warm`]) from the nearest multiplier evaluated so far: below
+//! `n =` [`linalg::lyapunov::SIGN_MIN_N`] (where a Lyapunov solve is cheap) from its solution
+//! `X` (`G` does not depend on `nu`, so it is stabilizing for every `nu`), at any `n` within
+//! [`WARM_START_RADIUS`] in `s` from the first-order prediction `X + (dX/ds) ds`,
+//! `dX/ds = -W/nu` (then one or two Newton steps reach the rounding level; farther away a
+//! Newton–Kleinman step, one sign-function Lyapunov solve at large `n`, gains too little against
+//! the cold solver). Any failure of a warm start falls back to the plain `X`, then to the cold
+//! solver.
 
 use super::{
     DesignError, DesignResult, DualSearchError, Method, Objective, SolverInfo, Status,
     check_positive,
 };
 use crate::Mat;
-use crate::linalg::{self, LinalgError};
+use crate::linalg::dense::matmul;
+use crate::linalg::{self, LinalgError, LyapunovSolver};
 use crate::lqr::Lqr;
 use crate::metrics;
 use crate::model::Problem;
@@ -58,45 +82,88 @@ impl Default for DualSettings {
     }
 }
 
+/// Largest Newton step in `s = ln nu` while no bracket of the root is known.
+pub const MAX_BRACKETING_STEP: f64 = 4.0;
+
+/// Distance in `s = ln nu` within which a CARE is warm-started from the first-order prediction
+/// at any `n` (module docs; measured at n = 1000: from `ds ~ 0.05` Newton–Kleinman takes longer
+/// than the cold sign-function solver).
+pub const WARM_START_RADIUS: f64 = 0.01;
+
+/// `|ln(excess / lambda)|` below which the last Newton step may be taken on the gain to first
+/// order (see [`solve`]).
+const FIRST_ORDER_FINISH: f64 = 1e-6;
+
+/// Newton iterations before the search falls back to Brent's method on the bracket.
+const MAX_NEWTON_ITERATIONS: usize = 30;
+
 /// One evaluated multiplier.
 #[derive(Debug, Clone)]
 struct Point {
+    /// `s = ln nu`.
+    s: f64,
     nu: f64,
     k: Mat,
     excess: f64,
+    /// `d ln(excess) / d ln(nu)` (negative; NaN if it could not be formed).
+    dln: f64,
     /// The CARE solution `X_nu`, a warm start for nearby multipliers.
     x: Mat,
+    /// `dX/ds = -W/nu` (the first-order predictor of the warm start).
+    dxds: Mat,
 }
 
-/// `K_nu = LQR(A, B, Q + C'C/nu, R)` in the paper's convention, and its excess `tr(P~ V)`.
+/// The data shared by every evaluation.
+struct Data<'a> {
+    problem: &'a Problem,
+    nominal: &'a Lqr,
+    ctc: Mat,
+    r_inv: Mat,
+}
+
+/// `K_nu = LQR(A, B, Q + C'C/nu, R)` in the paper's convention, its excess `tr(K~'R K~ S)` and
+/// `d ln(excess) / d ln(nu)` (module docs): one CARE and two Lyapunov solves on one factorised
+/// closed loop.
 ///
-/// `warm` is the CARE solution at another multiplier: `G = B R^-1 B'` does not depend on `nu`,
-/// so its gain is stabilizing for every `nu` and Newton–Kleinman from it (a few Lyapunov
-/// solves) replaces the sign-function iteration for small `n`; on any failure the cold solver
-/// is used.
-fn evaluate_nu(
-    problem: &Problem,
-    nominal: &Lqr,
-    nu: f64,
-    warm: Option<&Mat>,
-) -> Result<Point, LinalgError> {
-    let ctc = problem.c.transpose() * &problem.c;
-    let qn = &problem.q + ctc / nu;
+/// `warm`: initial guesses for Newton–Kleinman, tried in order (module docs); when every one
+/// fails (or there is none) the cold solver is used.
+fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
+    let problem = d.problem;
+    let nu = s.exp();
+    let qn = &problem.q + &d.ctc / nu;
     let (a, b, r) = (&problem.a, &problem.b, &problem.r);
-    // Above n ~ 160 a Lyapunov solve costs about two sign steps, so the cold solver wins.
-    let warm = warm.filter(|_| problem.n() < 160);
-    let sol = match warm.map(|x0| linalg::riccati::care_warm(a, b, &qn, r, x0)) {
-        Some(Ok(sol)) => sol,
-        _ => linalg::care(a, b, &qn, r)?,
+    let sol = match warm
+        .iter()
+        .find_map(|x0| linalg::riccati::care_warm(a, b, &qn, r, x0).ok())
+    {
+        Some(sol) => sol,
+        None => linalg::care(a, b, &qn, r)?,
     };
     let k = -sol.gain;
-    let m = &problem.a + &problem.b * &k;
-    let (excess, _) = metrics::lq_excess_of(&m, &k, &nominal.k, &problem.r, &problem.v)?;
+    let m = a + matmul(b, &k);
+    let (fwd, adj) = LyapunovSolver::pair(&m)?;
+    // S: M S + S M' + V = 0 (the excess); W: M'W + WM + C'C = 0 (its derivative).
+    let sg = fwd.solve(&problem.v)?.x;
+    let w = adj.solve(&d.ctc)?.x;
+    let kt = &k - &d.nominal.k;
+    let excess = (r * &kt).dot(&matmul(&kt, &sg));
+    // tr(S W G W) = tr(R^-1 (B'W) S (W B)).
+    let wb = matmul(&w, b);
+    let bwswb = matmul(&wb.transpose(), &matmul(&sg, &wb));
+    let tswgw = d.r_inv.dot(&bwswb);
+    let dln = -2.0 * tswgw / (nu * nu * excess);
     Ok(Point {
+        s,
         nu,
         k,
         excess,
+        dln: if dln.is_finite() && dln < 0.0 {
+            dln
+        } else {
+            f64::NAN
+        },
         x: sol.x,
+        dxds: w / -nu,
     })
 }
 
@@ -139,74 +206,151 @@ pub fn solve(
             range: settings.range,
         }));
     }
+    let r_inv = linalg::psd::spd_inverse(&problem.r).ok_or(LinalgError::Singular { what: "R" })?;
+    let data = Data {
+        problem,
+        nominal,
+        ctc,
+        r_inv,
+    };
     let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
-    // Warm starts: the CARE solution at the nearest multiplier evaluated so far.
-    let mut seen: Vec<(f64, Mat)> = Vec::new();
+    let small_n = problem.n() < linalg::lyapunov::SIGN_MIN_N;
+    // Warm starts from the nearest multiplier evaluated so far: `(s, X, dX/ds)`.
+    let mut seen: Vec<(f64, Mat, Mat)> = Vec::new();
     let mut eval = |s: f64, solves: &mut usize| -> Result<Point, LinalgError> {
         *solves += 1;
-        let warm = seen
+        let mut warm = Vec::new();
+        if let Some((s0, x, dxds)) = seen
             .iter()
             .min_by(|x, y| (x.0 - s).abs().total_cmp(&(y.0 - s).abs()))
-            .map(|(_, x)| x);
-        let p = evaluate_nu(problem, nominal, s.exp(), warm)?;
-        seen.push((s, p.x.clone()));
+        {
+            let ds = s - s0;
+            if ds.abs() <= WARM_START_RADIUS {
+                warm.push(linalg::symmetrize(&(x + dxds * ds)));
+            }
+            if small_n {
+                warm.push(x.clone());
+            }
+        }
+        let p = evaluate_nu(&data, s, &warm)?;
+        seen.push((s, p.x.clone(), p.dxds.clone()));
         Ok(p)
     };
+    let inactive = |pb: &Point, notes: &mut Vec<String>| {
+        notes.push(format!(
+            "the performance constraint is inactive in the search range: the excess reached \
+             only {:.6e} < lambda = {lambda:e} at nu = {:.3e}; the returned gain is that point \
+             (tr(W V) keeps decreasing as nu -> 0)",
+            pb.excess, pb.nu
+        ));
+    };
 
-    // Bracket: f decreasing in s; need f(a) >= 0 >= f(b).
-    let s0 = scale.ln();
-    let p0 = eval(s0, &mut solves)?;
-    let (mut a, mut pa, mut b, mut pb);
-    if f(&p0) > 0.0 {
-        // Too much excess: increase nu.
-        (a, pa) = (s0, p0);
-        let mut s = s0;
-        loop {
-            s += 2.0;
-            if s > s_hi {
-                return Err(DesignError::DualSearch(
-                    DualSearchError::ExcessAboveLambda {
-                        lambda,
-                        nu_max: s_hi.exp(),
-                    },
+    // Safeguarded Newton on s. f decreases in s: `lo` has f >= 0 (s below the root), `hi` f <= 0.
+    let tol = settings.tolerance;
+    let mut cur = eval(scale.ln(), &mut solves)?;
+    let (mut lo, mut hi): (Option<Point>, Option<Point>) = (None, None);
+    let mut iterations = 0;
+    let mut prev_f = f64::INFINITY;
+    let mut converged = false;
+    loop {
+        let fc = f(&cur);
+        if fc.abs() <= tol {
+            converged = true;
+            break;
+        }
+        // Close to the root the last Newton step is taken on the gain to first order,
+        // `K + (dK/ds) ds` with `dK/ds = -R^-1 B' dX/ds`, when the quadratic remainder
+        // `|f''| ds^2 / 2` (f'' from the last two derivatives) is far below the tolerance.
+        let prev = [&lo, &hi]
+            .into_iter()
+            .flatten()
+            .filter(|p| p.s != cur.s && p.dln.is_finite())
+            .min_by(|x, y| (x.s - cur.s).abs().total_cmp(&(y.s - cur.s).abs()));
+        if let Some(p) = prev
+            && fc.abs() <= FIRST_ORDER_FINISH
+            && cur.dln.is_finite()
+        {
+            let ds = -fc / cur.dln;
+            let curvature = (cur.dln - p.dln) / (cur.s - p.s);
+            let remainder = 0.5 * curvature.abs() * ds * ds;
+            if remainder.is_finite() && remainder <= 0.01 * tol {
+                let dk = -(&data.r_inv * (problem.b.transpose() * &cur.dxds));
+                cur.k += dk * ds;
+                cur.s += ds;
+                cur.nu = cur.s.exp();
+                cur.excess *= fc.exp().recip();
+                notes.push(format!(
+                    "last Newton step (ds = {ds:.2e}) taken on the gain to first order (predicted \
+                     remainder {remainder:.1e} in ln(excess))"
                 ));
-            }
-            let p = eval(s, &mut solves)?;
-            if f(&p) <= 0.0 {
-                (b, pb) = (s, p);
+                converged = true;
                 break;
             }
-            (a, pa) = (s, p);
         }
-    } else {
-        (b, pb) = (s0, p0);
-        let mut s = s0;
-        loop {
-            s -= 2.0;
-            let p = if s < s_lo {
-                None
+        if fc > 0.0 {
+            if lo.as_ref().is_none_or(|p| cur.s > p.s) {
+                lo = Some(cur.clone());
+            }
+        } else if hi.as_ref().is_none_or(|p| cur.s < p.s) {
+            hi = Some(cur.clone());
+        }
+        if let (Some(l), Some(h)) = (&lo, &hi)
+            && (h.s - l.s).abs() <= 1e-15 * h.s.abs().max(1.0)
+        {
+            cur = if f(l).abs() < f(h).abs() {
+                l.clone()
             } else {
-                eval(s, &mut solves).ok()
+                h.clone()
             };
-            match p {
-                Some(p) if f(&p) >= 0.0 => {
-                    (a, pa) = (s, p);
-                    break;
+            converged = true;
+            break;
+        }
+        if iterations >= MAX_NEWTON_ITERATIONS.min(settings.max_iterations) {
+            break;
+        }
+        iterations += 1;
+        let step = -fc / cur.dln;
+        let newton = cur.s + step;
+        let s_new = match (&lo, &hi) {
+            (Some(l), Some(h)) => {
+                let inside = newton > l.s && newton < h.s;
+                // Bisect when Newton leaves the bracket or |f| did not halve.
+                if step.is_finite() && inside && fc.abs() <= 0.5 * prev_f {
+                    newton
+                } else if !cur.dln.is_finite() {
+                    break; // derivative unusable: Brent below
+                } else {
+                    0.5 * (l.s + h.s)
                 }
-                Some(p) => {
-                    (b, pb) = (s, p);
-                }
-                None => {
-                    // Out of range (or the CARE became unsolvable): the constraint never binds.
-                    notes.push(format!(
-                        "the performance constraint is inactive in the search range: the \
-                         excess reached only {:.6e} < lambda = {lambda:e} at nu = {:.3e}; the \
-                         returned gain is that point (tr(W V) keeps decreasing as nu -> 0)",
-                        pb.excess, pb.nu
+            }
+            (Some(_), None) => {
+                // Too much excess: increase nu.
+                if cur.s >= s_hi {
+                    return Err(DesignError::DualSearch(
+                        DualSearchError::ExcessAboveLambda {
+                            lambda,
+                            nu_max: s_hi.exp(),
+                        },
                     ));
-                    let k = pb.k.clone();
-                    let nu = pb.nu;
+                }
+                let st = if step.is_finite() && step > 0.0 {
+                    step.min(MAX_BRACKETING_STEP)
+                } else {
+                    2.0
+                };
+                (cur.s + st).min(s_hi)
+            }
+            _ => {
+                // (None, Some): excess below lambda: decrease nu (the constraint may never bind).
+                let st = if step.is_finite() && step < 0.0 {
+                    step.max(-MAX_BRACKETING_STEP)
+                } else {
+                    -2.0
+                };
+                if cur.s <= s_lo {
+                    inactive(&cur, &mut notes);
+                    let (k, nu) = (cur.k.clone(), cur.nu);
                     return finish(
                         problem,
                         nominal,
@@ -215,69 +359,53 @@ pub fn solve(
                         k,
                         Some(nu),
                         Status::ConstraintInactive,
-                        (solves, 0, start),
+                        (solves, iterations, start),
                         notes,
                     );
                 }
+                (cur.s + st).max(s_lo)
             }
-        }
-    }
-
-    // Brent's method on [a, b] (f(a) >= 0 >= f(b)).
-    let (mut fa, mut fb) = (f(&pa), f(&pb));
-    if fa.abs() < fb.abs() {
-        std::mem::swap(&mut a, &mut b);
-        std::mem::swap(&mut fa, &mut fb);
-        std::mem::swap(&mut pa, &mut pb);
-    }
-    let (mut c, mut fc) = (a, fa);
-    let mut d = b - a;
-    let mut mflag = true;
-    let mut iterations = 0;
-    let tol = settings.tolerance;
-    let mut best = pb.clone();
-    let mut converged = fb.abs() <= tol;
-    while !converged && iterations < settings.max_iterations {
-        iterations += 1;
-        let mut s = if fa != fc && fb != fc {
-            a * fb * fc / ((fa - fb) * (fa - fc))
-                + b * fa * fc / ((fb - fa) * (fb - fc))
-                + c * fa * fb / ((fc - fa) * (fc - fb))
-        } else {
-            b - fb * (b - a) / (fb - fa)
         };
-        let lo = ((3.0 * a + b) / 4.0).min(b);
-        let hi = ((3.0 * a + b) / 4.0).max(b);
-        let bisect = !(s > lo && s < hi)
-            || (mflag && (s - b).abs() >= (b - c).abs() / 2.0)
-            || (!mflag && (s - b).abs() >= (c - d).abs() / 2.0)
-            || (mflag && (b - c).abs() < 1e-14)
-            || (!mflag && (c - d).abs() < 1e-14);
-        if bisect {
-            s = (a + b) / 2.0;
+        prev_f = fc.abs();
+        match eval(s_new, &mut solves) {
+            Ok(p) => cur = p,
+            Err(_) if lo.is_none() => {
+                // The CARE became unsolvable toward nu -> 0: the constraint never binds.
+                inactive(&cur, &mut notes);
+                let (k, nu) = (cur.k.clone(), cur.nu);
+                return finish(
+                    problem,
+                    nominal,
+                    lambda,
+                    settings,
+                    k,
+                    Some(nu),
+                    Status::ConstraintInactive,
+                    (solves, iterations, start),
+                    notes,
+                );
+            }
+            Err(e) => return Err(e.into()),
         }
-        mflag = bisect;
-        let ps = eval(s, &mut solves)?;
-        let fs = f(&ps);
-        d = c;
-        c = b;
-        fc = fb;
-        if fa * fs < 0.0 {
-            b = s;
-            fb = fs;
-            pb = ps;
-        } else {
-            a = s;
-            fa = fs;
-            pa = ps;
-        }
-        if fa.abs() < fb.abs() {
-            std::mem::swap(&mut a, &mut b);
-            std::mem::swap(&mut fa, &mut fb);
-            std::mem::swap(&mut pa, &mut pb);
-        }
-        best = pb.clone();
-        converged = fb.abs() <= tol || (a - b).abs() <= 1e-15 * b.abs().max(1.0);
+    }
+    let mut best = cur;
+    if !converged {
+        // Fallback: Brent's method on the bracket.
+        let (Some(pa), Some(pb)) = (lo, hi) else {
+            return Err(DesignError::Failed(format!(
+                "dual search: no bracket of the multiplier after {iterations} Newton steps"
+            )));
+        };
+        notes.push(format!(
+            "dual search: Newton on ln nu did not converge in {iterations} steps; Brent's method \
+             on the bracket"
+        ));
+        let (b, its, ok) = brent(pa, pb, &f, tol, settings.max_iterations, &mut |s| {
+            eval(s, &mut solves)
+        })?;
+        best = b;
+        iterations += its;
+        converged = ok;
     }
     let status = if converged {
         Status::Converged
@@ -299,6 +427,72 @@ pub fn solve(
         (solves, iterations, start),
         notes,
     )
+}
+
+/// Brent's method on `[pa.s, pb.s]` (`f(pa) >= 0 >= f(pb)`): the best point, the iterations and
+/// whether it converged.
+fn brent(
+    mut pa: Point,
+    mut pb: Point,
+    f: &impl Fn(&Point) -> f64,
+    tol: f64,
+    max_iterations: usize,
+    eval: &mut impl FnMut(f64) -> Result<Point, LinalgError>,
+) -> Result<(Point, usize, bool), DesignError> {
+    let (mut a, mut b) = (pa.s, pb.s);
+    let (mut fa, mut fb) = (f(&pa), f(&pb));
+    if fa.abs() < fb.abs() {
+        std::mem::swap(&mut a, &mut b);
+        std::mem::swap(&mut fa, &mut fb);
+        std::mem::swap(&mut pa, &mut pb);
+    }
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut mflag = true;
+    let mut iterations = 0;
+    let mut converged = fb.abs() <= tol;
+    while !converged && iterations < max_iterations {
+        iterations += 1;
+        let mut s = if fa != fc && fb != fc {
+            a * fb * fc / ((fa - fb) * (fa - fc))
+                + b * fa * fc / ((fb - fa) * (fb - fc))
+                + c * fa * fb / ((fc - fa) * (fc - fb))
+        } else {
+            b - fb * (b - a) / (fb - fa)
+        };
+        let lo = ((3.0 * a + b) / 4.0).min(b);
+        let hi = ((3.0 * a + b) / 4.0).max(b);
+        let bisect = !(s > lo && s < hi)
+            || (mflag && (s - b).abs() >= (b - c).abs() / 2.0)
+            || (!mflag && (s - b).abs() >= (c - d).abs() / 2.0)
+            || (mflag && (b - c).abs() < 1e-14)
+            || (!mflag && (c - d).abs() < 1e-14);
+        if bisect {
+            s = (a + b) / 2.0;
+        }
+        mflag = bisect;
+        let ps = eval(s)?;
+        let fs = f(&ps);
+        d = c;
+        c = b;
+        fc = fb;
+        if fa * fs < 0.0 {
+            b = s;
+            fb = fs;
+            pb = ps;
+        } else {
+            a = s;
+            fa = fs;
+            pa = ps;
+        }
+        if fa.abs() < fb.abs() {
+            std::mem::swap(&mut a, &mut b);
+            std::mem::swap(&mut fa, &mut fb);
+            std::mem::swap(&mut pa, &mut pb);
+        }
+        converged = fb.abs() <= tol || (a - b).abs() <= 1e-15 * b.abs().max(1.0);
+    }
+    Ok((pb, iterations, converged))
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -27,7 +27,7 @@
 use super::dense::{as_faer, from_faer};
 use super::{LinalgError, check_finite, check_square};
 use crate::Mat;
-use std::sync::OnceLock;
+use std::sync::{Arc, OnceLock};
 
 /// Smallest order at which a Hurwitz `A` is solved by the sign function (measured crossover;
 /// below it the Schur decomposition is cheap and Bartels–Stewart, backward stable for any `A`,
@@ -90,8 +90,11 @@ pub fn lyap_residual(a: &Mat, x: &Mat, q: &Mat) -> f64 {
 pub struct LyapunovSolver {
     /// The `A` of `A X + X A' + Q = 0` (already transposed for [`LyapunovSolver::adjoint`]).
     a: Mat,
-    /// Sign-function iterates when `A` is large and Hurwitz.
-    sign: Option<SignIterates>,
+    /// Sign-function iterates when `A` is large and Hurwitz (shared by the two solvers of
+    /// [`LyapunovSolver::pair`]).
+    sign: Option<Arc<SignIterates>>,
+    /// The shared iterates are those of `A'` (their inverses are used transposed).
+    sign_transposed: bool,
     /// Real Schur form, computed eagerly when the sign function is not used, lazily for fallback.
     schur: OnceLock<Result<RealSchur, LinalgError>>,
 }
@@ -134,17 +137,18 @@ impl LyapunovSolver {
         check_square(a, n, "A (Lyapunov)")?;
         check_finite(a, "A (Lyapunov)")?;
         let sign = match method {
-            LyapunovMethod::SignFunction => {
-                Some(sign_iterates(a).ok_or(LinalgError::NotConverged {
+            LyapunovMethod::SignFunction => Some(Arc::new(sign_iterates(a).ok_or(
+                LinalgError::NotConverged {
                     what: "sign-function Lyapunov iteration (A not Hurwitz?)",
                     iterations: SIGN_MAX_ITERATIONS,
-                })?)
-            }
+                },
+            )?)),
             LyapunovMethod::BartelsStewart => None,
         };
         let solver = Self {
             a: a.clone(),
             sign,
+            sign_transposed: false,
             schur: OnceLock::new(),
         };
         if solver.sign.is_none() {
@@ -160,16 +164,29 @@ impl LyapunovSolver {
     /// permutation, `A' = (U J) (J T' J) (U J)'` and `J T' J` is again quasi-upper-triangular
     /// (same 2x2 blocks, in reverse order), so the adjoint costs an `O(n^2)` copy instead of a
     /// second Schur decomposition (the dominant cost of a solver below n ~ 150). At and above
-    /// [`SIGN_MIN_N`] the two are built separately (sign iterations).
+    /// [`SIGN_MIN_N`] one sign iteration serves both: the iterates of `A'` are the transposes of
+    /// those of `A` (`(A_k')^-1 = (A_k^-1)'`), so the adjoint solver reads the same inverses
+    /// transposed; when `A` is not Hurwitz both fall back to Schur forms of their own.
     pub fn pair(a: &Mat) -> Result<(Self, Self), LinalgError> {
         let n = a.nrows();
         check_square(a, n, "A (Lyapunov)")?;
         check_finite(a, "A (Lyapunov)")?;
-        if n >= SIGN_MIN_N {
-            return Ok((
-                Self::from_owned(a.clone())?,
-                Self::from_owned(a.transpose())?,
-            ));
+        if n >= SIGN_MIN_N
+            && let Some(sign) = sign_iterates(a).map(Arc::new)
+        {
+            let forward = Self {
+                a: a.clone(),
+                sign: Some(Arc::clone(&sign)),
+                sign_transposed: false,
+                schur: OnceLock::new(),
+            };
+            let adjoint = Self {
+                a: a.transpose(),
+                sign: Some(sign),
+                sign_transposed: true,
+                schur: OnceLock::new(),
+            };
+            return Ok((forward, adjoint));
         }
         let RealSchur { u, t } = real_schur(a)?;
         let rev = |i: usize| n - 1 - i;
@@ -178,11 +195,13 @@ impl LyapunovSolver {
         let adjoint = Self {
             a: a.transpose(),
             sign: None,
+            sign_transposed: false,
             schur: OnceLock::from(Ok(RealSchur { u: u_adj, t: t_adj })),
         };
         let forward = Self {
             a: a.clone(),
             sign: None,
+            sign_transposed: false,
             schur: OnceLock::from(Ok(RealSchur { u, t })),
         };
         Ok((forward, adjoint))
@@ -190,13 +209,14 @@ impl LyapunovSolver {
 
     fn from_owned(a: Mat) -> Result<Self, LinalgError> {
         let sign = if a.nrows() >= SIGN_MIN_N {
-            sign_iterates(&a)
+            sign_iterates(&a).map(Arc::new)
         } else {
             None
         };
         let solver = Self {
             a,
             sign,
+            sign_transposed: false,
             schur: OnceLock::new(),
         };
         if solver.sign.is_none() {
@@ -308,7 +328,8 @@ impl LyapunovSolver {
     fn solve_sign(&self, sign: &SignIterates, q: &Mat, symmetric: bool) -> Option<Lyapunov> {
         let a = as_faer(&self.a);
         let qf = as_faer(q);
-        let mut x = sign.apply(qf, symmetric);
+        let tr = self.sign_transposed;
+        let mut x = sign.apply(qf, symmetric, tr);
         let mut res = faer_residual(a, x.as_ref(), qf);
         let mut residual = res.1;
         for _ in 0..3 {
@@ -316,7 +337,7 @@ impl LyapunovSolver {
                 break;
             }
             // A E + E A' + R = 0 with R the residual of X; X + E solves the original equation.
-            let e = sign.apply(res.0.as_ref(), symmetric);
+            let e = sign.apply(res.0.as_ref(), symmetric, tr);
             let xn = &x + &e;
             let rn = faer_residual(a, xn.as_ref(), qf);
             if rn.1.is_nan() || rn.1 >= residual {
@@ -344,7 +365,8 @@ impl LyapunovSolver {
 impl SignIterates {
     /// Run the `Q` recursion through the stored iterates and return `X = Q_inf / 2`. For
     /// symmetric `Q` only the lower half of `A_k^-1 Q_k A_k^-T` is formed (a quarter fewer flops).
-    fn apply(&self, q: faer::MatRef<'_, f64>, symmetric: bool) -> faer::Mat<f64> {
+    /// `transposed`: run it for `A'` (whose iterates' inverses are the transposes of these).
+    fn apply(&self, q: faer::MatRef<'_, f64>, symmetric: bool, transposed: bool) -> faer::Mat<f64> {
         use faer::linalg::matmul::triangular::{self, BlockStructure};
         let n = q.nrows();
         let par = super::dense::par_for(n);
@@ -352,6 +374,11 @@ impl SignIterates {
         let mut t = faer::Mat::<f64>::zeros(n, n);
         let mut m = faer::Mat::<f64>::zeros(n, n);
         for (c, inv) in &self.steps {
+            let inv = if transposed {
+                inv.as_ref().transpose()
+            } else {
+                inv.as_ref()
+            };
             faer::linalg::matmul::matmul(t.as_mut(), faer::Accum::Replace, inv, &qk, 1.0, par);
             if symmetric {
                 triangular::matmul(
@@ -859,6 +886,37 @@ mod tests {
         assert_eq!(sol.method, LyapunovMethod::SignFunction);
         assert!((&sol.x - Mat::identity(n, n)).norm() < 1e-12);
         assert!(sol.residual < 1e-14, "{}", sol.residual);
+    }
+
+    /// At n >= SIGN_MIN_N `pair` runs one sign iteration for both solvers: the adjoint's
+    /// solutions have rounding-level residuals of `A'X + XA + Q = 0` (recomputed here from `A`),
+    /// for a non-normal `A` whose forward and adjoint solutions differ.
+    #[test]
+    fn pair_shares_the_sign_iterates() {
+        let n = SIGN_MIN_N + 4;
+        let a = Mat::from_fn(n, n, |i, j| {
+            let (x, y) = (i as f64, j as f64);
+            0.3 * (1.3 * x + 0.7 * y).sin() / (n as f64).sqrt() - if i == j { 1.0 } else { 0.0 }
+                + if j == i + 1 { 0.8 } else { 0.0 }
+        });
+        let q_sym = Mat::from_fn(n, n, |i, j| 1.0 / (1.0 + (i + j) as f64)) + Mat::identity(n, n);
+        let q_gen = Mat::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
+        let (fwd, adj) = LyapunovSolver::pair(&a).unwrap();
+        assert_eq!(fwd.method(), LyapunovMethod::SignFunction);
+        assert_eq!(adj.method(), LyapunovMethod::SignFunction);
+        assert!(Arc::ptr_eq(
+            fwd.sign.as_ref().unwrap(),
+            adj.sign.as_ref().unwrap()
+        ));
+        let at = a.transpose();
+        for q in [&q_sym, &q_gen] {
+            let sf = fwd.solve(q).unwrap();
+            let sa = adj.solve(q).unwrap();
+            assert_eq!(sa.method, LyapunovMethod::SignFunction);
+            let (rf, ra) = (lyap_residual(&a, &sf.x, q), lyap_residual(&at, &sa.x, q));
+            assert!(rf < 1e-13 && ra < 1e-13, "{rf:e} {ra:e}");
+            assert!((&sf.x - &sa.x).norm() > 1e-3 * sf.x.norm());
+        }
     }
 
     /// A non-Hurwitz `A` at large n falls back to Bartels–Stewart.
