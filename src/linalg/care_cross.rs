@@ -46,6 +46,10 @@ pub fn care_cross_with(
         });
     }
     check_finite(r, "R")?;
+    if m == 0 {
+        // No inputs, no cross term (nalgebra's solvers panic on 0 x 0 systems).
+        return care_with(a, b, q, r, settings);
+    }
     let not_pd = || LinalgError::NotPositive {
         what: "R",
         kind: "",
@@ -100,5 +104,38 @@ mod tests {
         assert!(res.abs() < 1e-12);
         assert!((sol.gain[(0, 0)] - (b * x + s) / r).abs() < 1e-13);
         assert!(sol.max_real_closed_loop < 0.0);
+    }
+
+    #[test]
+    fn bad_shapes_and_no_inputs() {
+        let a = dmatrix![-1.0, 0.0; 0.0, -2.0];
+        let e = care_cross(
+            &a,
+            &Mat::zeros(2, 1),
+            &Mat::identity(2, 2),
+            &dmatrix![1.0],
+            &Mat::zeros(3, 1),
+        );
+        assert!(
+            matches!(e, Err(LinalgError::Dimension { what: "S", .. })),
+            "{e:?}"
+        );
+        let e = care_cross(
+            &a,
+            &Mat::zeros(2, 1),
+            &Mat::identity(2, 2),
+            &dmatrix![-1.0],
+            &Mat::zeros(2, 1),
+        );
+        assert!(matches!(e, Err(LinalgError::NotPositive { .. })), "{e:?}");
+        let r = care_cross(
+            &a,
+            &Mat::zeros(2, 0),
+            &Mat::identity(2, 2),
+            &Mat::zeros(0, 0),
+            &Mat::zeros(2, 0),
+        );
+        // Whatever the plain CARE does with m = 0, the wrapper must not panic.
+        let _ = r;
     }
 }

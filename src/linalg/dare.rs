@@ -226,6 +226,19 @@ pub fn dare_with(
             seconds: 0.0,
         });
     }
+    if m == 0 {
+        // No inputs: the DARE is the Stein equation A'XA - X + Q = 0 (stabilizing iff A is
+        // Schur stable, which the certification checks).
+        let x0 = SteinSolver::adjoint(a)?.solve(&q).map_err(|e| match e {
+            LinalgError::SteinSingular => LinalgError::NoStabilizingSolution {
+                reason: "no inputs and A has eigenvalues with l_i l_j = 1".into(),
+            },
+            e => e,
+        })?;
+        let mut d = refine_and_certify(a, b, &q, &r, &s, x0.x, 0, settings)?;
+        d.seconds = start.elapsed().as_secs_f64();
+        return Ok(d);
+    }
     let w = q.norm().max(s.norm()).max(r.norm());
     let scaling = if settings.scale && w > 0.0 && w.is_finite() {
         w
@@ -428,7 +441,12 @@ fn evaluate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: &Mat, x: &Mat) -> Option<Eval
     let xb = matmul(x, b);
     let f = matmul(&b.transpose(), &xa) + s.transpose();
     let rx = symmetrize(&(r + matmul(&b.transpose(), &xb)));
-    let k = rx.clone().lu().solve(&f)?;
+    // nalgebra's solvers panic on 0 x 0 systems: no inputs, no gain.
+    let k = if b.ncols() == 0 {
+        Mat::zeros(0, x.nrows())
+    } else {
+        rx.clone().lu().solve(&f)?
+    };
     if !super::is_finite(&k) {
         return None;
     }
@@ -690,6 +708,34 @@ mod tests {
         let a = dmatrix![1.5, 0.0; 0.0, 0.5];
         let b = dmatrix![0.0; 1.0];
         let e = dare(&a, &b, &Mat::identity(2, 2), &dmatrix![1.0]).unwrap_err();
+        assert!(
+            matches!(e, LinalgError::NoStabilizingSolution { .. }),
+            "{e:?}"
+        );
+    }
+
+    /// No inputs (`m = 0`): the DARE is the Stein equation `A'XA - X + Q = 0`; stabilizing
+    /// only for Schur-stable `A`.
+    #[test]
+    fn no_inputs_is_a_stein_equation() {
+        let a = dmatrix![0.5, 0.0; 0.0, -0.3];
+        let d = dare(
+            &a,
+            &Mat::zeros(2, 0),
+            &Mat::identity(2, 2),
+            &Mat::zeros(0, 0),
+        )
+        .unwrap();
+        let want = dmatrix![1.0 / 0.75, 0.0; 0.0, 1.0 / 0.91];
+        assert!((&d.x - want).norm() < 1e-14, "{}", d.x);
+        assert_eq!(d.gain.shape(), (0, 2));
+        let e = dare(
+            &(a * 3.0),
+            &Mat::zeros(2, 0),
+            &Mat::identity(2, 2),
+            &Mat::zeros(0, 0),
+        )
+        .unwrap_err();
         assert!(
             matches!(e, LinalgError::NoStabilizingSolution { .. }),
             "{e:?}"

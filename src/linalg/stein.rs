@@ -122,6 +122,13 @@ impl SteinSolver {
 
     fn from_owned(m: Mat) -> Result<Self, LinalgError> {
         let n = m.nrows();
+        if n == 0 {
+            return Ok(Self {
+                m,
+                u: Mat::zeros(0, 0),
+                t: Mat::zeros(0, 0),
+            });
+        }
         let cap = 100 * n.max(10);
         let schur = m
             .clone()
@@ -507,6 +514,15 @@ mod tests {
         assert!(solver.is_schur_stable());
         let solver = SteinSolver::new(&(m * 1.1)).unwrap();
         assert!(!solver.is_schur_stable());
+    }
+
+    #[test]
+    fn empty_matrices() {
+        let e = Mat::zeros(0, 0);
+        assert_eq!(stein(&e, &e).unwrap().x.shape(), (0, 0));
+        let (f, a) = SteinSolver::pair(&e).unwrap();
+        assert_eq!(a.solve(&e).unwrap().x.shape(), (0, 0));
+        assert_eq!(f.spectral_radius(), 0.0);
     }
 
     #[test]
