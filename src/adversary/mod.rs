@@ -10,6 +10,7 @@
 //! - [`simulate`]: exact (first-order-hold) simulation of the plant and the observer, the
 //!   running LQ cost and summary statistics of the estimation error.
 
+pub mod experiment;
 pub mod observer;
 pub mod place;
 pub mod simulate;

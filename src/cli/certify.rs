@@ -10,7 +10,7 @@ use crate::bounds::{self, CERTIFY_TOLERANCE, Certificate, MAX_SUBSETS};
 use crate::report::table;
 use crate::verdict::Certification;
 use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Arguments of `advobs certify`.
 #[derive(Debug, Clone, clap::Args)]
@@ -60,57 +60,6 @@ const INEQUALITIES: [&str; 3] = [
     "tr(W_hat^-1 V^-1) >= tr(W^-1 V^-1) (J_o2(K; C_hat) <= J_o2(K; C), J_o2 = -tr(W^-1 V^-1))",
     "tr(W_eps_hat^-1 V^-1) >= tr(W_eps^-1 V^-1)",
 ];
-
-/// Read a gain from the JSON of `advobs design` (or `{"K": ...}`) and check it is `m x n`.
-pub fn read_gain(path: &Path, m: usize, n: usize) -> Result<Mat, CliError> {
-    let name = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::Input(format!("{name}: cannot read gain file: {e}")))?;
-    let value: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| CliError::Input(format!("{name}: not valid JSON: {e}")))?;
-    let k = value.get("K").ok_or_else(|| {
-        CliError::Input(format!(
-            "{name}: no \"K\" key (expected the JSON of `advobs design --json`)"
-        ))
-    })?;
-    let rows = k
-        .as_array()
-        .ok_or_else(|| CliError::Input(format!("{name}: K must be a list of rows")))?;
-    let mut out = Vec::with_capacity(rows.len());
-    for (i, row) in rows.iter().enumerate() {
-        let row = row
-            .as_array()
-            .ok_or_else(|| CliError::Input(format!("{name}: K row {} is not a list", i + 1)))?;
-        let mut r = Vec::with_capacity(row.len());
-        for (j, v) in row.iter().enumerate() {
-            let x = v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
-                CliError::Input(format!(
-                    "{name}: K entry ({},{}) is not a finite number (found {v})",
-                    i + 1,
-                    j + 1
-                ))
-            })?;
-            r.push(x);
-        }
-        out.push(r);
-    }
-    let got_cols = out.first().map_or(0, |r| r.len());
-    if let Some((i, r)) = out.iter().enumerate().find(|(_, r)| r.len() != got_cols) {
-        return Err(CliError::Input(format!(
-            "{name}: K is ragged: row {} has {} entries but row 1 has {got_cols}",
-            i + 1,
-            r.len()
-        )));
-    }
-    if out.len() != m || got_cols != n {
-        return Err(CliError::Input(format!(
-            "{name}: K must be {m}x{n} (inputs x states of the problem), got {}x{got_cols}",
-            out.len()
-        )));
-    }
-    crate::linalg::dense::from_rows(&out)
-        .ok_or_else(|| CliError::Input(format!("{name}: K is ragged")))
-}
 
 /// Parse `--subsets "1,3;1,5"` (1-based) into 0-based row lists for `p` sensors.
 pub fn parse_subsets(text: &str, p: usize) -> Result<Vec<Vec<usize>>, CliError> {
@@ -225,7 +174,7 @@ pub fn report_text(r: &CertifyReport) -> String {
 pub fn run(args: Args) -> Result<Outcome, CliError> {
     let problem = load_problem(&args.file)?;
     let epsilon = common::epsilon(args.epsilon, &problem)?;
-    let k = read_gain(&args.gain, problem.m(), problem.n())?;
+    let k = common::read_gain(&args.gain, problem.m(), problem.n())?;
     let p = problem.p();
     let subsets = match (&args.subsets, args.max_size) {
         (Some(text), _) => parse_subsets(text, p)?,

@@ -1,9 +1,11 @@
 //! Helpers shared by the commands: loading problems, resolving parameters, writing JSON.
 
 use super::CliError;
+use crate::Vector;
 use crate::design::trace_inverse_ccp::Split;
 use crate::design::{Method, Objective};
 use crate::model::Problem;
+use crate::report::plot;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use std::path::Path;
 
@@ -59,6 +61,12 @@ pub fn epsilon(flag: Option<f64>, problem: &Problem) -> Result<f64, CliError> {
     )
 }
 
+/// Read a gain file with the library's reader (errors are exit code 2, naming the file, the key
+/// and the entry).
+pub fn read_gain(path: &Path, m: usize, n: usize) -> Result<crate::Mat, CliError> {
+    crate::model::read_gain_file(path, m, n).map_err(|e| CliError::Input(e.to_string()))
+}
+
 /// Serialise `value` as pretty JSON (non-finite numbers become `null`).
 pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, CliError> {
     serde_json::to_string_pretty(value)
@@ -83,4 +91,120 @@ pub fn method_parser() -> impl TypedValueParser<Value = Method> {
 /// clap parser for `--split` (the library's names, [`Split::name`]).
 pub fn split_parser() -> impl TypedValueParser<Value = Split> {
     PossibleValuesParser::new(Split::ALL.map(Split::name)).try_map(|s| s.parse())
+}
+
+/// Parse a comma-separated list of poles: real numbers or complex `a+bi` / `a-bi` (`j` works
+/// too).
+pub fn parse_poles(text: &str) -> Result<Vec<(f64, f64)>, CliError> {
+    let bad = |tok: &str, why: &str| {
+        CliError::Input(format!(
+            "--observer-poles: cannot read pole '{tok}': {why} (e.g. -15,-5,-2,-2,-1 or -1+2i,-1-2i)"
+        ))
+    };
+    let mut out = Vec::new();
+    for tok in text.split(',') {
+        let tok = tok.trim();
+        if tok.is_empty() {
+            return Err(bad(tok, "empty entry"));
+        }
+        let pole = if let Some(body) = tok.strip_suffix(['i', 'j']) {
+            // Split at the last sign that is not leading and not an exponent's.
+            let bytes = body.as_bytes();
+            let split = (1..bytes.len())
+                .rev()
+                .find(|&k| {
+                    (bytes[k] == b'+' || bytes[k] == b'-') && !matches!(bytes[k - 1], b'e' | b'E')
+                })
+                .ok_or_else(|| bad(tok, "a complex pole is written re+imi"))?;
+            let re: f64 = body[..split]
+                .trim()
+                .parse()
+                .map_err(|_| bad(tok, "bad real part"))?;
+            let im_text = body[split..].trim();
+            let im: f64 = match im_text {
+                "+" => 1.0,
+                "-" => -1.0,
+                t => t.parse().map_err(|_| bad(tok, "bad imaginary part"))?,
+            };
+            (re, im)
+        } else {
+            (tok.parse().map_err(|_| bad(tok, "not a number"))?, 0.0)
+        };
+        if !(pole.0.is_finite() && pole.1.is_finite()) {
+            return Err(bad(tok, "not finite"));
+        }
+        if !(pole.0 < 0.0) {
+            return Err(bad(
+                tok,
+                "observer poles must have negative real parts (the observer must converge)",
+            ));
+        }
+        out.push(pole);
+    }
+    Ok(out)
+}
+
+/// Parse a comma-separated list of `n` finite numbers.
+pub fn parse_vector(flag: &str, text: &str, n: usize) -> Result<Vector, CliError> {
+    let mut v = Vec::new();
+    for tok in text.split(',') {
+        let x: f64 = tok
+            .trim()
+            .parse()
+            .map_err(|_| CliError::Input(format!("--{flag}: '{}' is not a number", tok.trim())))?;
+        if !x.is_finite() {
+            return Err(CliError::Input(format!(
+                "--{flag}: '{}' is not finite",
+                tok.trim()
+            )));
+        }
+        v.push(x);
+    }
+    if v.len() != n {
+        return Err(CliError::Input(format!(
+            "--{flag}: expected {n} entries (one per state), got {}",
+            v.len()
+        )));
+    }
+    Ok(Vector::from_vec(v))
+}
+
+/// Create the output directory (errors are exit code 2).
+pub fn make_out_dir(dir: &Path) -> Result<(), CliError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::Input(format!(
+            "--out {}: not a directory",
+            dir.display()
+        )));
+    }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| CliError::Input(format!("--out {}: cannot create: {e}", dir.display())))
+}
+
+/// Write `dir/name` and record it in `files`.
+pub fn write_out(
+    dir: &Path,
+    name: &str,
+    bytes: &[u8],
+    files: &mut Vec<String>,
+) -> Result<(), CliError> {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes)
+        .map_err(|e| CliError::Failed(format!("cannot write {}: {e}", path.display())))?;
+    files.push(name.to_string());
+    Ok(())
+}
+
+/// Write a figure as `dir/stem.svg` and `dir/stem.png` and record both.
+pub fn write_figure(
+    dir: &Path,
+    stem: &str,
+    fig: &plot::Figure,
+    files: &mut Vec<String>,
+) -> Result<(), CliError> {
+    plot::write_svg_and_png(fig, &dir.join(stem))
+        .map_err(|e| CliError::Failed(format!("{stem}: {e}")))?;
+    files.push(format!("{stem}.svg"));
+    files.push(format!("{stem}.png"));
+    Ok(())
 }

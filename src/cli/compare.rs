@@ -11,36 +11,28 @@
 //! be simulated is still written).
 
 use super::common::to_json;
+use super::common::{make_out_dir, write_figure, write_out};
 use super::design::design_error;
-use super::simulate::{
-    self, GainChoice, RunRecord, SettingsRecord, SimOptions, design_label, write_figure, write_out,
-};
+use super::simulate::{self, SimOptions};
 use super::{CliError, Outcome};
-use crate::adversary::Summary;
-use crate::design::{DesignResult, DesignSpec, Hooks, Method, Objective};
+use crate::adversary::experiment::{self, Failure, RunRecord, SettingsRecord};
+use crate::adversary::{AdversaryRun, Summary};
+use crate::design::{Method, Objective};
 use crate::report::paper::{Block, Document, FigureRef, Table};
 use crate::report::plot;
 use crate::report::trajectories::{self, Run, Window};
 use crate::verdict::Certification;
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use serde::Serialize;
 use std::path::PathBuf;
 
-/// Problem 1's algorithm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum P1Method {
-    /// Scalar dual search over LQR gains (exact; default).
-    Dual,
-    /// The paper's SDP (Algorithm 1).
-    Sdp,
-}
-
-/// Problem 2's algorithm.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum P2Method {
-    /// The convex-concave procedure (Algorithm 2; default).
-    Ccp,
-    /// Barrier quasi-Newton on K.
-    Gradient,
+fn methods_of(objective: Objective) -> impl TypedValueParser<Value = Method> {
+    let names: Vec<&'static str> = Method::ALL
+        .iter()
+        .filter(|m| m.objective() == objective)
+        .map(|m| m.name())
+        .collect();
+    PossibleValuesParser::new(names).try_map(|s| s.parse::<Method>())
 }
 
 /// Arguments of `advobs compare`.
@@ -63,11 +55,11 @@ pub struct Args {
     #[arg(long)]
     pub relative: bool,
     /// Problem 1's algorithm.
-    #[arg(long, value_enum, default_value = "dual")]
-    pub p1_method: P1Method,
+    #[arg(long, value_parser = methods_of(Objective::Trace), default_value = "dual")]
+    pub p1_method: Method,
     /// Problem 2's algorithm.
-    #[arg(long, value_enum, default_value = "ccp")]
-    pub p2_method: P2Method,
+    #[arg(long, value_parser = methods_of(Objective::TraceInverse), default_value = "ccp")]
+    pub p2_method: Method,
     /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
     #[arg(long)]
     pub epsilon: Option<f64>,
@@ -94,15 +86,6 @@ pub struct CompareRun {
     pub rms_ratio_vs_nominal: Vec<f64>,
     /// Second-half RMS error per state divided by `K*`'s.
     pub rms_ratio_second_half_vs_nominal: Vec<f64>,
-}
-
-/// A gain that could not be simulated.
-#[derive(Debug, Clone, Serialize)]
-pub struct Failure {
-    /// Which gain.
-    pub label: String,
-    /// Why.
-    pub error: String,
 }
 
 /// `compare.json`.
@@ -152,26 +135,9 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let lambda = spec.absolute_lambda(nominal.cost).map_err(design_error)?;
     let setup = simulate::resolve(&problem, &nominal, &args.sim)?;
     let out = &args.sim.out;
-    simulate::make_out_dir(out)?;
+    make_out_dir(out)?;
 
-    // The nominal run first: an observer that cannot be placed here is a bad request (exit 2).
-    let nominal_gain = GainChoice {
-        k: nominal.k.clone(),
-        source: "nominal LQR gain K*".into(),
-        design: None,
-        user_supplied: false,
-    };
-    let (nom_record, nom_run) =
-        simulate::simulate_gain(&problem, &setup, "K* (nominal)", &nominal_gain)?;
-
-    let m1 = match args.p1_method {
-        P1Method::Dual => Method::Dual,
-        P1Method::Sdp => Method::Sdp,
-    };
-    let m2 = match args.p2_method {
-        P2Method::Ccp => Method::Ccp,
-        P2Method::Gradient => Method::Gradient,
-    };
+    let (m1, m2) = (args.p1_method, args.p2_method);
     if m2 == Method::Ccp && problem.n() > 20 {
         // Measured: ~3.4 s per CCP subproblem at n = 20, no run finished at n = 40 (benches/problem2.rs).
         eprintln!(
@@ -180,59 +146,15 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             problem.n()
         );
     }
-    let run = |objective, method| {
-        let spec = DesignSpec {
-            objective,
-            method: Some(method),
-            ..spec.clone()
-        };
-        crate::design::solve_with(&problem, &nominal, &spec, Hooks::default()).map_err(design_error)
-    };
-    let (d1, d2) = rayon::join(
-        || run(Objective::Trace, m1),
-        || run(Objective::TraceInverse, m2),
-    );
-    let mut failures = Vec::new();
-    let mut certified = nom_record.status.is_certified();
-    let mut records = vec![("nominal", nom_record, nom_run)];
-    for (tag, fallback, d) in [
-        ("p1", format!("Problem 1 ({m1})"), d1),
-        ("p2", format!("Problem 2 ({m2})"), d2),
-    ] {
-        let r: DesignResult = match d {
-            Ok(r) => r,
-            Err(CliError::Input(e)) => return Err(CliError::Input(e)),
-            Err(CliError::Failed(e)) => {
-                certified = false;
-                failures.push(Failure {
-                    label: fallback,
-                    error: e,
-                });
-                continue;
-            }
-        };
-        let label = design_label(&r);
-        let gain = GainChoice {
-            k: r.metrics.k.clone(),
-            source: format!("designed here: {label}, lambda = {lambda}"),
-            design: Some(r),
-            user_supplied: false,
-        };
-        match simulate::simulate_gain(&problem, &setup, &label, &gain) {
-            Ok((rec, run)) => {
-                certified &= rec.status.is_certified();
-                records.push((tag, rec, run));
-            }
-            Err(e) => {
-                certified = false;
-                failures.push(Failure {
-                    label,
-                    error: e.to_string(),
-                });
-            }
-        }
-    }
-
+    // The nominal run first inside: an observer that cannot be placed is a bad request (exit 2).
+    let comparison = experiment::compare(&problem, &nominal, &setup, &spec, m1, m2)
+        .map_err(simulate::experiment_error)?;
+    let failures = comparison.failures;
+    let records: Vec<(&str, RunRecord, AdversaryRun)> = comparison
+        .runs
+        .into_iter()
+        .map(|r| (r.tag, r.record, r.run))
+        .collect();
     let nom_summary = &records[0].2.summary;
     let runs: Vec<CompareRun> = records
         .iter()
@@ -268,7 +190,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let title = format!(
         "{name}: the adversary's estimation errors and the running cost (λ = {}, observer poles {})",
         plot::tick_label(lambda),
-        simulate::poles_title(&setup)
+        trajectories::poles_title(&setup)
     );
     let zoom_from = setup.settings.t_end / 4.0;
     let fig = trajectories::figure4(Some(title), &plot_runs, Some(zoom_from));
@@ -294,11 +216,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     );
     write_out(out, "compare.md", md.as_bytes(), &mut files)?;
     files.push("compare.json".into());
-    let status = if certified && failures.is_empty() {
-        Certification::Certified
-    } else {
-        Certification::NotCertified
-    };
+    let status = comparison.status;
     let report = CompareReport {
         program: simulate::program(),
         name: problem.name.clone(),
@@ -326,7 +244,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             plot::tick_label(lambda),
             trajectories::sig3(nominal.cost)
         );
-        print!("{}", simulate::setup_text(&problem, &setup, step));
+        print!("{}", trajectories::setup_text(&problem, &setup, step));
         for r in &report.runs {
             let d = r.run.design.as_ref().map_or(String::new(), |d| {
                 format!(
@@ -386,7 +304,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
 #[allow(clippy::too_many_arguments)]
 fn markdown(
     problem: &crate::model::Problem,
-    setup: &simulate::Setup,
+    setup: &experiment::Setup,
     lambda: f64,
     step: f64,
     runs: &[&RunRecord],
@@ -399,9 +317,9 @@ fn markdown(
     let mut blocks = vec![Block::Paragraph(format!(
         "The adversary knows `A + BK` and runs a Luenberger observer (poles {}, {}) on \
          `y = Cx + n(t)` from `x̂(0) = 0`. {}",
-        simulate::pole_list(&setup.poles),
+        trajectories::pole_list(&setup.poles),
         setup.poles_source,
-        simulate::setup_text(problem, setup, step)
+        trajectories::setup_text(problem, setup, step)
             .lines()
             .skip(1)
             .collect::<Vec<_>>()

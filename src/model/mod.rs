@@ -44,10 +44,12 @@
 //! (`validate.rs`).
 
 mod error;
+pub mod gain;
 mod toml;
 mod validate;
 
 pub use error::ModelError;
+pub use gain::{GainFileError, read_gain_file};
 
 use crate::Mat;
 use validate::{check_simulation, validate};

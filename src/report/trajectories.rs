@@ -8,8 +8,11 @@
 //! compared.
 
 use super::paper::Table;
+use super::plot::tick_label;
 use super::plot::{self, Figure, LegendPosition, Panel, Series};
+use crate::adversary::experiment::Setup;
 use crate::adversary::{Summary, Trajectory};
+use crate::model::Problem;
 use std::fmt::Write as _;
 
 /// Largest number of states that get a legend entry each (beyond, the lines are unlabelled:
@@ -337,6 +340,63 @@ pub fn rms_table(runs: &[(&str, &Summary)], reference: usize, window: Window, t_
 /// A [`Table`] as aligned plain text (for the terminal).
 pub fn table_text(t: &Table) -> String {
     super::table::grid(&t.header, &t.rows)
+}
+
+/// Poles as `-15, -5, -1+2i, -1-2i`.
+pub fn pole_list(poles: &[(f64, f64)]) -> String {
+    poles
+        .iter()
+        .map(|&(re, im)| {
+            if im == 0.0 {
+                tick_label(re)
+            } else {
+                format!(
+                    "{}{}{}i",
+                    tick_label(re),
+                    if im < 0.0 { "-" } else { "+" },
+                    tick_label(im.abs())
+                )
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The observer poles for a figure title: the list, or where they come from when it is long.
+pub fn poles_title(setup: &Setup) -> String {
+    if setup.poles.len() <= 6 {
+        pole_list(&setup.poles)
+    } else {
+        setup.poles_source.clone()
+    }
+}
+
+/// The observer and noise description line printed by both commands.
+pub fn setup_text(problem: &Problem, setup: &Setup, step: f64) -> String {
+    let s = &setup.settings;
+    format!(
+        "Adversary: Luenberger observer with poles {} ({}), from x_hat(0) = 0.\n\
+         Noise: {} sinusoids per sensor, amplitude {}, frequencies in (0, {}], seed {}.\n\
+         x(0) = [{}] ({}).\n\
+         Exact first-order-hold simulation on t in [0, {}] with step {} (n = {}, {} sensors).\n",
+        pole_list(&setup.poles),
+        setup.poles_source,
+        s.noise.count,
+        tick_label(s.noise.magnitude),
+        sig3(s.noise.max_freq_hz),
+        s.seed,
+        setup
+            .x0
+            .iter()
+            .map(|v| sig3(*v))
+            .collect::<Vec<_>>()
+            .join(", "),
+        setup.x0_source,
+        tick_label(s.t_end),
+        tick_label(step),
+        problem.n(),
+        problem.p(),
+    )
 }
 
 #[cfg(test)]
