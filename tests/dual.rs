@@ -171,3 +171,19 @@ fn nonpositive_lambda_is_an_error() {
     assert!(solve(&p, &nom, 0.0, &DualSettings::default()).is_err());
     assert!(solve(&p, &nom, f64::NAN, &DualSettings::default()).is_err());
 }
+
+/// The iteration limit reached before a bracket of the multiplier: a result marked
+/// `MaxIterations` (not certified) with a stabilising gain, never an error or a "converged" answer.
+#[test]
+fn the_iteration_limit_before_a_bracket_is_reported_not_failed() {
+    let p = intuitive();
+    let nom = lqr_for(&p).unwrap();
+    let settings = DualSettings {
+        max_iterations: 1,
+        ..DualSettings::default()
+    };
+    let r = solve(&p, &nom, 0.1, &settings).unwrap();
+    assert_eq!(r.status, Status::MaxIterations, "{:?}", r.notes);
+    assert!(r.metrics.evidence.max_real_closed_loop_eigenvalue < 0.0);
+    assert!(!r.verdict().is_certified());
+}

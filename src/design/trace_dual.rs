@@ -390,22 +390,26 @@ pub fn solve(
     }
     let mut best = cur;
     if !converged {
-        // Fallback: Brent's method on the bracket.
-        let (Some(pa), Some(pb)) = (lo, hi) else {
-            return Err(DesignError::Failed(format!(
-                "dual search: no bracket of the multiplier after {iterations} Newton steps"
-            )));
-        };
-        notes.push(format!(
-            "dual search: Newton on ln nu did not converge in {iterations} steps; Brent's method \
-             on the bracket"
-        ));
-        let (b, its, ok) = brent(pa, pb, &f, tol, settings.max_iterations, &mut |s| {
-            eval(s, &mut solves)
-        })?;
-        best = b;
-        iterations += its;
-        converged = ok;
+        if let (Some(pa), Some(pb)) = (lo, hi) {
+            // Fallback: Brent's method on the bracket.
+            notes.push(format!(
+                "dual search: Newton on ln nu did not converge in {iterations} steps; Brent's \
+                 method on the bracket"
+            ));
+            let (b, its, ok) = brent(pa, pb, &f, tol, settings.max_iterations, &mut |s| {
+                eval(s, &mut solves)
+            })?;
+            best = b;
+            iterations += its;
+            converged = ok;
+        } else {
+            // The iteration limit came before a bracket of the root: the last point is
+            // returned as not converged (its excess may exceed lambda; `finish` reports it).
+            notes.push(format!(
+                "dual search: no bracket of the multiplier after {iterations} Newton steps \
+                 (the iteration limit)"
+            ));
+        }
     }
     let status = if converged {
         Status::Converged
