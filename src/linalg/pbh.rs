@@ -41,11 +41,18 @@ const SVD_MAX_ITER: usize = 10_000;
 /// (descending), then imaginary part. `tol` is the relative rank tolerance (see
 /// [`DEFAULT_PBH_TOL`]); `(A, B)` is controllable exactly when the result is empty.
 pub fn uncontrollable_modes(a: &Mat, b: &Mat, tol: f64) -> Result<Vec<(f64, f64)>, LinalgError> {
-    modes(a, b, tol, a.nrows() >= STAIRCASE_MIN_N)
+    modes(a, b, tol, a.nrows() >= STAIRCASE_MIN_N, true)
 }
 
-/// [`uncontrollable_modes`], screening candidates by the staircase when `screen` is set.
-fn modes(a: &Mat, b: &Mat, tol: f64, screen: bool) -> Result<Vec<(f64, f64)>, LinalgError> {
+/// [`uncontrollable_modes`], screening candidates by the staircase when `screen` is set, and by
+/// [`symmetric_modes`] for a symmetric `A` when `symmetric` is set.
+fn modes(
+    a: &Mat,
+    b: &Mat,
+    tol: f64,
+    screen: bool,
+    symmetric: bool,
+) -> Result<Vec<(f64, f64)>, LinalgError> {
     let n = a.nrows();
     super::check_square(a, n, "A")?;
     if b.nrows() != n {
@@ -61,6 +68,9 @@ fn modes(a: &Mat, b: &Mat, tol: f64, screen: bool) -> Result<Vec<(f64, f64)>, Li
         return Ok(Vec::new());
     }
     let scale = frobenius(a, b).max(f64::MIN_POSITIVE);
+    if symmetric && is_exactly_symmetric(a) {
+        return symmetric_modes(a, b, tol * scale);
+    }
     // Candidate eigenvalues: all of A's, or for large n only those of the part the controllability
     // staircase leaves uncontrollable (none when it finds the whole space controllable). The PBH
     // test below decides every candidate.
@@ -315,6 +325,137 @@ fn pbh_sigma_min(a: &Mat, b: &Mat, l: Complex<f64>) -> Result<f64, LinalgError> 
         .fold(f64::INFINITY, f64::min))
 }
 
+/// `A == A'` entry for entry (then [`symmetric_modes`] decides the test in `O(n^3)` in all).
+fn is_exactly_symmetric(a: &Mat) -> bool {
+    let n = a.nrows();
+    (0..n).all(|i| (0..i).all(|j| a[(i, j)] == a[(j, i)]))
+}
+
+/// The PBH test for a symmetric `A` (the heat and network models): one symmetric
+/// eigendecomposition `A = U L U'` and, per eigenvalue `l`, the same `sigma_min([A - lI, B])` as
+/// [`pbh_sigma_min`] from the orthogonally equivalent `[L - lI, U'B]` in `O(n m^2)` (module docs of
+/// [`symmetric_sigma_min`]), instead of one complex `n x (n + m)` SVD per eigenvalue (`O(n^4)` in
+/// all: minutes at `n = 400`, hours at `n = 1600`). The eigenvalues of a symmetric matrix are
+/// accurate to `~ eps ||A||` (no Jordan blocks), so every distinct computed eigenvalue is tested
+/// itself; `thr` is the absolute rank threshold `tol * ||[A, B]||_F`.
+fn symmetric_modes(a: &Mat, b: &Mat, thr: f64) -> Result<Vec<(f64, f64)>, LinalgError> {
+    use super::dense::{as_faer, from_faer};
+    let n = a.nrows();
+    let eig = as_faer(a)
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|_| LinalgError::NotConverged {
+            what: "symmetric eigendecomposition of A (PBH test)",
+            iterations: 0,
+        })?;
+    let lambda: Vec<f64> = (0..n).map(|i| eig.S().column_vector()[i]).collect();
+    if lambda.iter().any(|x| !x.is_finite()) {
+        return Err(LinalgError::NonFinite {
+            what: "eigenvalues of A (PBH test)",
+        });
+    }
+    let g = from_faer(eig.U()).tr_mul(b);
+    // Distinct computed eigenvalues (a repeated eigenvalue is tested once: its copies agree to
+    // rounding, far below the rank threshold).
+    let dedup = 64.0 * f64::EPSILON * a.norm().max(f64::MIN_POSITIVE);
+    let mut sorted = lambda.clone();
+    sorted.sort_by(f64::total_cmp);
+    let mut candidates: Vec<f64> = Vec::new();
+    for l in sorted {
+        if candidates.last().is_none_or(|&c| l - c > dedup) {
+            candidates.push(l);
+        }
+    }
+    let mut out = Vec::new();
+    for l in candidates {
+        if symmetric_sigma_min(&lambda, &g, l, thr)? <= thr {
+            out.push((l, 0.0));
+        }
+    }
+    out.sort_by(|x, y| y.0.total_cmp(&x.0));
+    Ok(out)
+}
+
+/// `min(sigma_min([D, G]), rho)` for `D = diag(lambda_i - l)` and `G = U'B` (`n x m`), where
+/// `rho = 1e3 thr` (`thr` the rank threshold; only `sigma_min <= thr` matters to the test).
+///
+/// With `H = D^2 + G G'` (`sigma_min^2 = lambda_min(H)`), split the indices into the near set
+/// `N` (`|d_i| <= rho`) and the far set `F`. For `mu < rho^2` the Schur complement of `H - mu I`
+/// on `N` is `H_eff(mu) - mu I` with (Woodbury)
+/// `H_eff(mu) = D_N^2 + G_N Phi(mu) G_N'`, `Phi(mu) = (I + G_F'(D_F^2 - mu)^-1 G_F)^-1`,
+/// so the eigenvalues of `H` below `rho^2` are the fixed points `mu = mu_j(H_eff(mu))`. The
+/// smallest is the unique root of the decreasing `mu_1(H_eff(mu)) - mu`; the iteration
+/// `mu_{k+1} = mu_1(H_eff(mu_k))` from `0` brackets it alternately and contracts by a factor
+/// `~ mu / rho^2`. No square is formed: `Phi = R^-1 R^-T` from the QR factor `R` of
+/// `[I; (D_F^2 - mu)^-1/2 G_F]`, and `mu_1(H_eff) = sigma_min([D_N, G_N R^-1])^2` by an SVD of
+/// that `|N| x (|N| + m)` matrix, so small singular values keep their absolute accuracy
+/// `~ eps ||[A, B]||`. If no root lies below `rho^2`, `sigma_min >= rho` and `rho` is returned.
+/// Written here: no crate computes PBH margins.
+fn symmetric_sigma_min(lambda: &[f64], g: &Mat, l: f64, thr: f64) -> Result<f64, LinalgError> {
+    let rho = (1e3 * thr).max(f64::MIN_POSITIVE);
+    let m = g.ncols();
+    let near: Vec<usize> = (0..lambda.len())
+        .filter(|&i| (lambda[i] - l).abs() <= rho)
+        .collect();
+    let far: Vec<usize> = (0..lambda.len())
+        .filter(|&i| (lambda[i] - l).abs() > rho)
+        .collect();
+    if near.is_empty() {
+        return Ok(rho);
+    }
+    let not_converged = |what| LinalgError::NotConverged {
+        what,
+        iterations: 0,
+    };
+    // sigma_min([D_N, G_N R(mu)^-1]).
+    let eval = |mu: f64| -> Result<f64, LinalgError> {
+        let mut stacked = Mat::zeros(m + far.len(), m);
+        for j in 0..m {
+            stacked[(j, j)] = 1.0;
+        }
+        for (r, &i) in far.iter().enumerate() {
+            let d = lambda[i] - l;
+            let w = 1.0 / (d * d - mu).sqrt();
+            for j in 0..m {
+                stacked[(m + r, j)] = g[(i, j)] * w;
+            }
+        }
+        let mut gn = Mat::from_fn(near.len(), m, |r, j| g[(near[r], j)]);
+        if m > 0 {
+            let rf = stacked.qr().r();
+            // G_N R^-1: solve X R = G_N, i.e. R' X' = G_N'.
+            let xt = rf
+                .transpose()
+                .solve_lower_triangular(&gn.transpose())
+                .ok_or(not_converged("triangular solve (PBH test)"))?;
+            gn = xt.transpose();
+        }
+        let k = near.len();
+        let mut meff = Mat::zeros(k, k + m);
+        for (r, &i) in near.iter().enumerate() {
+            meff[(r, r)] = lambda[i] - l;
+        }
+        meff.view_mut((0, k), (k, m)).copy_from(&gn);
+        let sv = meff
+            .try_svd(false, false, f64::EPSILON, SVD_MAX_ITER)
+            .ok_or(not_converged("SVD of the near block (PBH test)"))?
+            .singular_values;
+        Ok(sv.iter().copied().fold(f64::INFINITY, f64::min))
+    };
+    let mut sigma = 0.0f64;
+    for _ in 0..50 {
+        let next = eval(sigma * sigma)?;
+        if !(next < rho) {
+            return Ok(rho);
+        }
+        let done = (next - sigma).abs() <= 4.0 * f64::EPSILON * next;
+        sigma = next;
+        if done {
+            break;
+        }
+    }
+    Ok(sigma)
+}
+
 /// `||[A, B]||_F` without overflow (scaled by the largest entry).
 fn frobenius(a: &Mat, b: &Mat) -> f64 {
     let s = a.amax().max(b.amax());
@@ -533,8 +674,8 @@ mod tests {
             (40, _) => panic!("the 3-step staircase should decide"),
             (_, v) => assert!(matches!(v, Staircase::Inconclusive)),
         }
-        let fast = modes(&a, &b, DEFAULT_PBH_TOL, true).unwrap();
-        let full = modes(&a, &b, DEFAULT_PBH_TOL, false).unwrap();
+        let fast = modes(&a, &b, DEFAULT_PBH_TOL, true, true).unwrap();
+        let full = modes(&a, &b, DEFAULT_PBH_TOL, false, true).unwrap();
         let want = [
             (0.5, 0.0),
             (-1.0, 0.0),
@@ -550,8 +691,73 @@ mod tests {
         }
         // Controllable (B acts on every block): nothing, by both.
         let b2 = Mat::from_fn(n, k, |_, _| g());
-        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, true).unwrap().is_empty());
-        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, false).unwrap().is_empty());
+        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, true, true).unwrap().is_empty());
+        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, false, true).unwrap().is_empty());
+    }
+
+    /// The symmetric path against the full scan (one complex SVD per eigenvalue) on symmetric
+    /// matrices: Penzl's heat model (weakly controllable: its staircase is inconclusive), a
+    /// random symmetric `A` with an uncontrollable eigenvalue (`B` orthogonal to its
+    /// eigenvector), and `A = -I` (one eigenvalue of multiplicity `n > m`).
+    #[test]
+    fn symmetric_path_agrees_with_the_full_scan() {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, StandardNormal};
+        let heat = crate::lowrank::generate::heat2d(12, 2, 2).unwrap();
+        let a = crate::lowrank::sparse::to_dense(&heat.a);
+        let thr = STAIRCASE_TOL * frobenius(&a, &heat.b);
+        assert!(matches!(
+            staircase_uncontrollable_part(&a, &heat.b, thr).unwrap(),
+            Staircase::Inconclusive
+        ));
+        // The regions of B are placed symmetrically on the grid: dozens of modes are
+        // uncontrollable, and both paths find the same ones.
+        let fast = uncontrollable_modes(&a, &heat.b, DEFAULT_PBH_TOL).unwrap();
+        let full = modes(&a, &heat.b, DEFAULT_PBH_TOL, false, false).unwrap();
+        assert!(!full.is_empty());
+        assert_eq!(fast.len(), full.len(), "{fast:?} vs {full:?}");
+        for (x, y) in fast.iter().zip(full.iter()) {
+            assert!(close(*x, *y, 1e-10 * a.norm()), "{fast:?} vs {full:?}");
+        }
+
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut g = || -> f64 { StandardNormal.sample(&mut rng) };
+        let n = 40;
+        let u = Mat::from_fn(n, n, |_, _| g()).qr().q();
+        let d = Mat::from_diagonal(&nalgebra::DVector::from_fn(n, |i, _| -1.0 - i as f64));
+        let a = crate::linalg::symmetrize(&(&u * d * u.transpose()));
+        // B orthogonal to the eigenvector of -8 (column 7 of U).
+        let mut b0 = Mat::from_fn(n, 2, |_, _| g());
+        b0.row_mut(7).fill(0.0);
+        let b = &u * b0;
+        let fast = uncontrollable_modes(&a, &b, DEFAULT_PBH_TOL).unwrap();
+        let full = modes(&a, &b, DEFAULT_PBH_TOL, false, false).unwrap();
+        assert_eq!(fast.len(), 1, "{fast:?}");
+        assert_eq!(full.len(), 1, "{full:?}");
+        assert!(close(fast[0], (-8.0, 0.0), 1e-10) && close(full[0], (-8.0, 0.0), 1e-8));
+        let b2 = Mat::from_fn(n, 2, |_, _| g());
+        assert!(uncontrollable_modes(&a, &b2, DEFAULT_PBH_TOL).unwrap().is_empty());
+
+        let eye = -Mat::identity(5, 5);
+        let b = Mat::from_fn(5, 2, |_, _| g());
+        let fast = uncontrollable_modes(&eye, &b, DEFAULT_PBH_TOL).unwrap();
+        assert_eq!(fast, vec![(-1.0, 0.0)]);
+    }
+
+    /// Penzl's heat model at n = 400 (six minutes before the symmetric path): `A` is negative
+    /// definite, so every mode the test finds uncontrollable must be stable, and `(A, B)`
+    /// stabilizable; the modes found are eigenvalues of `A` at which `[A - lI, B]` is
+    /// numerically rank deficient (checked by the full SVD at the first of them).
+    #[test]
+    fn heat_model_n400_is_stabilizable() {
+        let heat = crate::lowrank::generate::heat2d(20, 2, 3).unwrap();
+        let a = crate::lowrank::sparse::to_dense(&heat.a);
+        let modes = uncontrollable_modes(&a, &heat.b, DEFAULT_PBH_TOL).unwrap();
+        assert!(modes.iter().all(|l| l.0 < 0.0 && l.1 == 0.0));
+        assert!(is_stabilizable(&a, &heat.b, DEFAULT_PBH_TOL).unwrap());
+        if let Some(&l) = modes.first() {
+            assert!(pbh_margin(&a, &heat.b, l).unwrap() <= DEFAULT_PBH_TOL);
+        }
     }
 
     #[test]
