@@ -691,8 +691,16 @@ mod tests {
         }
         // Controllable (B acts on every block): nothing, by both.
         let b2 = Mat::from_fn(n, k, |_, _| g());
-        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, true, true).unwrap().is_empty());
-        assert!(modes(&a, &b2, DEFAULT_PBH_TOL, false, true).unwrap().is_empty());
+        assert!(
+            modes(&a, &b2, DEFAULT_PBH_TOL, true, true)
+                .unwrap()
+                .is_empty()
+        );
+        assert!(
+            modes(&a, &b2, DEFAULT_PBH_TOL, false, true)
+                .unwrap()
+                .is_empty()
+        );
     }
 
     /// The symmetric path against the full scan (one complex SVD per eigenvalue) on symmetric
@@ -736,7 +744,11 @@ mod tests {
         assert_eq!(full.len(), 1, "{full:?}");
         assert!(close(fast[0], (-8.0, 0.0), 1e-10) && close(full[0], (-8.0, 0.0), 1e-8));
         let b2 = Mat::from_fn(n, 2, |_, _| g());
-        assert!(uncontrollable_modes(&a, &b2, DEFAULT_PBH_TOL).unwrap().is_empty());
+        assert!(
+            uncontrollable_modes(&a, &b2, DEFAULT_PBH_TOL)
+                .unwrap()
+                .is_empty()
+        );
 
         let eye = -Mat::identity(5, 5);
         let b = Mat::from_fn(5, 2, |_, _| g());
