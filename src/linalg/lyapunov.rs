@@ -478,18 +478,37 @@ fn sign_iterates(a: &Mat) -> Option<SignIterates> {
     None
 }
 
+/// The real Schur form `A = U T U'` by nalgebra's Francis QR; when that does not converge (it
+/// fails on Penzl's heat matrix at `n = 144`, whose spectrum is highly degenerate) and `A` is
+/// exactly symmetric, by faer's symmetric eigendecomposition (`T` diagonal, a valid real Schur
+/// form). A non-symmetric `A` on which nalgebra fails stays an error.
 fn real_schur(a: &Mat) -> Result<RealSchur, LinalgError> {
     let n = a.nrows();
     let cap = 100 * n.max(10);
-    let schur = a
-        .clone()
-        .try_schur(f64::EPSILON, cap)
-        .ok_or(LinalgError::NotConverged {
-            what: "real Schur decomposition",
-            iterations: cap,
-        })?;
-    let (u, t) = schur.unpack();
-    Ok(RealSchur { u, t })
+    if let Some(schur) = a.clone().try_schur(f64::EPSILON, cap) {
+        let (u, t) = schur.unpack();
+        return Ok(RealSchur { u, t });
+    }
+    let not_converged = LinalgError::NotConverged {
+        what: "real Schur decomposition",
+        iterations: cap,
+    };
+    if !(0..n).all(|i| (0..i).all(|j| a[(i, j)] == a[(j, i)])) {
+        return Err(not_converged);
+    }
+    use super::dense::{as_faer, from_faer};
+    let eig = as_faer(a)
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|_| not_converged.clone())?;
+    let lambda = eig.S().column_vector();
+    if (0..n).any(|i| !lambda[i].is_finite()) {
+        return Err(not_converged);
+    }
+    let t = Mat::from_fn(n, n, |i, j| if i == j { lambda[i] } else { 0.0 });
+    Ok(RealSchur {
+        u: from_faer(eig.U()),
+        t,
+    })
 }
 
 /// Diagonal blocks `(start, size)` of a real quasi-upper-triangular matrix.
@@ -769,6 +788,22 @@ mod tests {
         let want = dmatrix![6.1667, -3.8333; -3.8333, 3.0];
         assert!((s.x - want).abs().max() < 1e-4);
         assert!(s.residual < 1e-14);
+    }
+
+    /// Penzl's heat matrix at n = 144 (below [`SIGN_MIN_N`], so the Schur path): nalgebra's
+    /// Francis QR does not converge on it; the symmetric fallback solves it, with the residual
+    /// recomputed here from `A` and `Q`.
+    #[test]
+    fn heat_matrix_n144_solves_by_the_symmetric_fallback() {
+        let heat = crate::lowrank::generate::heat2d(12, 2, 2).unwrap();
+        let a = crate::lowrank::sparse::to_dense(&heat.a);
+        let q = &heat.b * heat.b.transpose();
+        let s = lyap(&a, &q).unwrap();
+        let res = (&a * &s.x + &s.x * a.transpose() + &q).norm();
+        let scale = 2.0 * a.norm() * s.x.norm() + q.norm();
+        assert!(res <= 1e-12 * scale, "{res:e} vs {scale:e}");
+        let care = crate::linalg::care(&a, &heat.b, &(heat.cq.transpose() * &heat.cq), &heat.r);
+        assert!(care.is_ok(), "{care:?}");
     }
 
     #[test]
