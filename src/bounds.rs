@@ -71,6 +71,21 @@ pub enum BoundsError {
     /// A quantity the bounds need is degenerate (e.g. a singular matrix).
     #[error("{0}")]
     Degenerate(String),
+    /// This bound or certificate is not available for a discrete-time plant (yet).
+    #[error("{what} is not available for a discrete-time plant")]
+    NotInDiscreteTime {
+        /// What was asked for.
+        what: &'static str,
+    },
+}
+
+/// [`BoundsError::NotInDiscreteTime`] for a discrete `problem`.
+fn continuous_only(problem: &Problem, what: &'static str) -> Result<(), BoundsError> {
+    if problem.is_discrete() {
+        Err(BoundsError::NotInDiscreteTime { what })
+    } else {
+        Ok(())
+    }
 }
 
 /// `Z*`, `S*`, `U*` of Section III-A, with the largest relative residual of the three solves.
@@ -89,6 +104,10 @@ pub struct NominalLyapunov {
 /// Solve the three Lyapunov equations at the start of Section III-A for `A* = A + B K*`:
 /// `A* Z* + Z* A*' + V = 0`, `A* S* + S* A*' + I = 0`, `A*' U* + U* A* + I = 0`.
 pub fn nominal_lyapunov(problem: &Problem, nominal: &Lqr) -> Result<NominalLyapunov, BoundsError> {
+    continuous_only(
+        problem,
+        "the Lyapunov solutions Z*, S*, U* of Section III-A",
+    )?;
     let n = problem.n();
     let m = metrics::closed_loop(&problem.a, &problem.b, &nominal.k);
     let eye = Mat::identity(n, n);
@@ -203,6 +222,7 @@ impl Bounds {
     /// Compute the `lambda`-independent constants for `problem`, its LQR design `nominal` and
     /// Problem 2's `epsilon` (Section III-A: `Z*`, `S*`, `U*`, `W^0`, `W_eps^0` and the norms).
     pub fn new(problem: &Problem, nominal: &Lqr, epsilon: f64) -> Result<Bounds, BoundsError> {
+        continuous_only(problem, "the bounds of Section III")?;
         if !(epsilon.is_finite() && epsilon > 0.0) {
             return Err(BoundsError::BadParameter {
                 name: "epsilon",
@@ -463,6 +483,11 @@ impl Bounds {
 /// `T = tr(W_eps^-1 V^-1)` for `K`, recomputed by a Lyapunov solve (`None` when `K` does not
 /// stabilize or `W_eps` is singular).
 pub fn trace_inverse_of(problem: &Problem, k: &Mat, epsilon: f64) -> Option<f64> {
+    if problem.is_discrete() {
+        let (m, _) = metrics::schur_stabilizing_closed_loop(&problem.a, &problem.b, k).ok()?;
+        let we = metrics::discrete_regularized_gramian(&m, &problem.c, epsilon).ok()?;
+        return metrics::trace_inverse(&linalg::symmetrize(&we.x), &problem.v);
+    }
     let (m, _) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k).ok()?;
     let we = metrics::regularized_gramian(&m, &problem.c, epsilon).ok()?;
     metrics::trace_inverse(&linalg::symmetrize(&we.x), &problem.v)
@@ -662,6 +687,7 @@ pub fn certify(
     epsilon: f64,
     tolerance: f64,
 ) -> Result<Certificate, BoundsError> {
+    continuous_only(problem, "the Proposition 3 certificate")?;
     if !(epsilon.is_finite() && epsilon > 0.0) {
         return Err(BoundsError::BadParameter {
             name: "epsilon",
@@ -708,8 +734,15 @@ pub fn certify(
 }
 
 /// `tr((P_K - P*) V)` for a stabilizing `K`, computed without cancellation from Lemma 1's
-/// identity `(A+BK)' P~ + P~ (A+BK) + K~' R K~ = 0`, `K~ = K - K*`.
+/// identity `(A+BK)' P~ + P~ (A+BK) + K~' R K~ = 0`, `K~ = K - K*` (in discrete time its
+/// twin (I2) of `docs/discrete-time.md`, `P~ = M'P~M + K~'(R + B'P*B)K~`).
 pub fn lq_excess(problem: &Problem, nominal: &Lqr, k: &Mat) -> Result<f64, BoundsError> {
+    if problem.is_discrete() {
+        let (m, _) = metrics::schur_stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+        let r_hat = metrics::discrete_r_hat(problem, &nominal.p);
+        let pt = linalg::stein_adjoint(&m, &metrics::lemma1_rhs(k, &nominal.k, &r_hat))?;
+        return Ok((&pt.x * &problem.v).trace());
+    }
     let (m, _) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
     Ok(metrics::lq_excess_of(&m, k, &nominal.k, &problem.r, &problem.v)?.0)
 }

@@ -1,7 +1,12 @@
 //! The nominal LQR design (eq. (6), `eq:realARE`): `P*` from the ARE, `K* = -R^-1 B' P*`, `J* = tr(P* V)`.
+//!
+//! [`lqr_for`] dispatches on the problem: the CARE in continuous time (with the cross weight
+//! `N` by [`linalg::care_cross`] when the problem has one), the DARE in discrete time
+//! ([`dlqr`], `docs/discrete-time.md`).
 
 use crate::Mat;
 use crate::linalg::{self, LinalgError};
+use crate::model::TimeDomain;
 
 /// The optimal LQ design (the paper's `lambda = 0` point) with its evidence.
 #[derive(Debug, Clone)]
@@ -14,8 +19,12 @@ pub struct Lqr {
     pub cost: f64,
     /// Scaled ARE residual of `P*`.
     pub riccati_residual: f64,
-    /// Largest real part of the eigenvalues of `A + B K*` (negative).
+    /// Largest real part of the eigenvalues of `A + B K*` (negative in continuous time).
     pub max_real_closed_loop: f64,
+    /// The time domain of the design ([`lqr`]: continuous).
+    pub time_domain: TimeDomain,
+    /// Spectral radius of `A + B K*` (discrete time: below 1; `None` in continuous time).
+    pub spectral_radius: Option<f64>,
 }
 
 /// Solve the nominal LQR problem for `(A, B, Q, R)` and the initial covariance `V`.
@@ -35,12 +44,52 @@ pub fn lqr(a: &Mat, b: &Mat, q: &Mat, r: &Mat, v: &Mat) -> Result<Lqr, LinalgErr
         cost,
         riccati_residual: sol.residual,
         max_real_closed_loop: sol.max_real_closed_loop,
+        time_domain: TimeDomain::Continuous,
+        spectral_radius: None,
     })
 }
 
-/// [`lqr`] for a validated problem.
+/// The nominal design of a validated problem, in its time domain and with its cross weight:
+/// [`lqr`] (or the CARE with cross term, `K* = -R^-1 (B'P* + N')`) in continuous time,
+/// [`dlqr`] in discrete time.
 pub fn lqr_for(problem: &crate::model::Problem) -> Result<Lqr, LinalgError> {
-    lqr(&problem.a, &problem.b, &problem.q, &problem.r, &problem.v)
+    let (a, b, q, r, v) = (&problem.a, &problem.b, &problem.q, &problem.r, &problem.v);
+    match problem.time_domain {
+        TimeDomain::Continuous => match &problem.cross {
+            None => lqr(a, b, q, r, v),
+            Some(nw) => {
+                let sol = linalg::care_cross(a, b, q, r, nw)?;
+                let cost = (&sol.x * v).trace();
+                if !cost.is_finite() {
+                    return Err(LinalgError::NonFinite {
+                        what: "J* = tr(P* V)",
+                    });
+                }
+                Ok(Lqr {
+                    k: -&sol.gain,
+                    p: sol.x,
+                    cost,
+                    riccati_residual: sol.residual,
+                    max_real_closed_loop: sol.max_real_closed_loop,
+                    time_domain: TimeDomain::Continuous,
+                    spectral_radius: None,
+                })
+            }
+        },
+        TimeDomain::Discrete { .. } => {
+            let d = dlqr(a, b, q, r, problem.cross.as_ref(), v)?;
+            let m = a + b * &d.k;
+            Ok(Lqr {
+                max_real_closed_loop: linalg::max_real_eigenvalue(&m),
+                k: d.k,
+                p: d.p,
+                cost: d.cost,
+                riccati_residual: d.riccati_residual,
+                time_domain: problem.time_domain,
+                spectral_radius: Some(d.spectral_radius),
+            })
+        }
+    }
 }
 
 /// The optimal discrete-time LQ design for `x_{k+1} = A x_k + B u_k` and the stage cost

@@ -1,11 +1,16 @@
 //! The paper's quantities for a given gain `K` (eqs. 2–5 and Problem 2's `W_eps`):
 //! the LQ cost matrix `P`, `J_s(K) = tr(P V)`, the observability Gramian `W`, the regularised
 //! Gramian `W_eps`, and the metrics `tr(W V)`, `tr(W^-1 V^-1)`, `tr(W_eps^-1 V^-1)`.
+//!
+//! [`evaluate`] dispatches on the problem's time domain: Lyapunov equations and a Hurwitz closed
+//! loop in continuous time, Stein equations (`P = M'PM + Q_K`, `W = M'WM + C'C`) and a Schur
+//! stable closed loop (spectral radius below 1) in discrete time (`docs/discrete-time.md`). The
+//! cross weight `N` enters the stage weight `Q_K = Q + NK + K'N' + K'RK` in both.
 
 use crate::Mat;
 use crate::linalg::{self, LinalgError, Lyapunov};
 use crate::lqr::Lqr;
-use crate::model::Problem;
+use crate::model::{Problem, TimeDomain};
 use crate::verdict::{RESIDUAL_LIMIT, Reason, Verdict};
 use serde::Serialize;
 
@@ -61,6 +66,17 @@ pub fn cost_rhs(k: &Mat, q: &Mat, r: &Mat) -> Mat {
     linalg::symmetrize(&(q + k.transpose() * r * k))
 }
 
+/// The stage weight `Q_K = Q + NK + K'N' + K'RK` of the cost `x'Qx + 2x'Nu + u'Ru` under
+/// `u = Kx` (`N = 0` when `None`): the right side of the cost equation in either time domain.
+pub fn stage_weight(k: &Mat, q: &Mat, r: &Mat, n: Option<&Mat>) -> Mat {
+    let mut stage = q + k.transpose() * r * k;
+    if let Some(n) = n {
+        let nk = n * k;
+        stage += &nk + nk.transpose();
+    }
+    linalg::symmetrize(&stage)
+}
+
 /// The right side `C'C + eps I` of Problem 2's regularised Gramian equation (`eps = 0`: the
 /// Gramian equation (5), `eq:lyapW`).
 pub fn gramian_rhs(c: &Mat, epsilon: f64) -> Mat {
@@ -100,6 +116,11 @@ pub fn trace_inverse(w: &Mat, v: &Mat) -> Option<f64> {
 /// are a public interface (the JSON of `advobs lqr` / `advobs design`).
 #[derive(Debug, Clone, Serialize)]
 pub struct GainMetrics {
+    /// `continuous` or `discrete`: which equations the metrics below solve.
+    pub time_domain: TimeDomain,
+    /// Sample time of a discrete plant.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
     /// The gain (paper convention `u = K x`).
     #[serde(rename = "K", serialize_with = "linalg::dense::serialize_rows")]
     pub k: Mat,
@@ -156,8 +177,13 @@ pub struct Evidence {
     pub riccati_residual: f64,
     /// Largest relative residual among the Lyapunov solves (P, W, W_eps).
     pub lyapunov_residual: f64,
-    /// Largest real part of the eigenvalues of `A + BK` (negative: stable).
+    /// Largest real part of the eigenvalues of `A + BK` (negative: stable in continuous time;
+    /// in discrete time reported, not checked: see `spectral_radius`).
     pub max_real_closed_loop_eigenvalue: f64,
+    /// Discrete time: spectral radius of `A + BK` (below 1: Schur stable), the stability
+    /// margin that is checked. Absent in continuous time.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spectral_radius: Option<f64>,
 }
 
 impl Evidence {
@@ -175,10 +201,21 @@ impl Evidence {
                 value: self.lyapunov_residual,
             });
         }
-        if !(self.max_real_closed_loop_eigenvalue < 0.0) {
-            reasons.push(Reason::Unstable {
-                margin: self.max_real_closed_loop_eigenvalue,
-            });
+        match self.spectral_radius {
+            Some(rho) => {
+                if !(rho < 1.0) {
+                    reasons.push(Reason::NotSchurStable {
+                        spectral_radius: rho,
+                    });
+                }
+            }
+            None => {
+                if !(self.max_real_closed_loop_eigenvalue < 0.0) {
+                    reasons.push(Reason::Unstable {
+                        margin: self.max_real_closed_loop_eigenvalue,
+                    });
+                }
+            }
         }
         reasons
     }
@@ -238,10 +275,18 @@ pub fn evaluate_with(
     epsilon: Option<f64>,
     c: &Mat,
 ) -> Result<GainMetrics, AnalysisError> {
+    if problem.is_discrete() {
+        return evaluate_discrete(problem, lqr, k, epsilon, c);
+    }
     let (m, max_real) = stabilizing_closed_loop(&problem.a, &problem.b, k)?;
     // One factorisation of A + BK for the four equations (P, W, P~, W_eps).
     let solver = linalg::LyapunovSolver::adjoint(&m)?;
-    let p = solver.solve(&cost_rhs(k, &problem.q, &problem.r))?;
+    let p = solver.solve(&stage_weight(
+        k,
+        &problem.q,
+        &problem.r,
+        problem.cross.as_ref(),
+    ))?;
     let w = solver.solve(&gramian_rhs(c, 0.0))?;
     let v = &problem.v;
     let lq_cost = (&p.x * v).trace();
@@ -259,6 +304,8 @@ pub fn evaluate_with(
     let n = problem.n();
     let eye = Mat::identity(n, n);
     Ok(GainMetrics {
+        time_domain: TimeDomain::Continuous,
+        dt: None,
         k: k.clone(),
         closed_loop_eigenvalues: linalg::closed_loop_eigenvalues(&m).unwrap_or_default(),
         closed_loop: m,
@@ -278,8 +325,75 @@ pub fn evaluate_with(
             riccati_residual: lqr.riccati_residual,
             lyapunov_residual: lyap_res,
             max_real_closed_loop_eigenvalue: max_real,
+            spectral_radius: None,
         },
     })
+}
+
+/// [`evaluate_with`] for a discrete plant: the Stein equations `P = M'PM + Q_K`,
+/// `W = M'WM + C'C`, `W_eps = M'W_eps M + C'C + eps I` and, for the excess without
+/// cancellation, identity (I2) of `docs/discrete-time.md`:
+/// `P~ = M'P~M + K~'(R + B'P*B)K~`, `tr((P - P*) V) = tr(P~ V)`, `K~ = K - K*`.
+fn evaluate_discrete(
+    problem: &Problem,
+    lqr: &Lqr,
+    k: &Mat,
+    epsilon: Option<f64>,
+    c: &Mat,
+) -> Result<GainMetrics, AnalysisError> {
+    let (m, rho) = schur_stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+    let solver = linalg::SteinSolver::adjoint(&m)?;
+    let p = solver.solve(&stage_weight(
+        k,
+        &problem.q,
+        &problem.r,
+        problem.cross.as_ref(),
+    ))?;
+    let w = solver.solve(&gramian_rhs(c, 0.0))?;
+    let v = &problem.v;
+    let r_hat = discrete_r_hat(problem, &lqr.p);
+    let pt = solver.solve(&lemma1_rhs(k, &lqr.k, &r_hat))?;
+    let mut res = p.residual.max(w.residual).max(pt.residual);
+    let trace_weps_inv_vinv = match epsilon {
+        Some(eps) => {
+            let we = solver.solve(&gramian_rhs(c, eps))?;
+            res = res.max(we.residual);
+            trace_inverse(&we.x, v)
+        }
+        None => None,
+    };
+    let n = problem.n();
+    let eye = Mat::identity(n, n);
+    Ok(GainMetrics {
+        time_domain: problem.time_domain,
+        dt: problem.time_domain.dt(),
+        k: k.clone(),
+        closed_loop_eigenvalues: linalg::closed_loop_eigenvalues(&m).unwrap_or_default(),
+        lq_excess: (&pt.x * v).trace(),
+        lq_cost: (&p.x * v).trace(),
+        lq_cost_optimal: lqr.cost,
+        trace_wv: (&w.x * v).trace(),
+        trace_w: w.x.trace(),
+        trace_winv_vinv: trace_inverse(&w.x, v),
+        trace_winv: trace_inverse(&w.x, &eye),
+        trace_weps_inv_vinv,
+        epsilon,
+        gramian_eigenvalues: linalg::sym_eigenvalues(&w.x),
+        evidence: Evidence {
+            riccati_residual: lqr.riccati_residual,
+            lyapunov_residual: res,
+            max_real_closed_loop_eigenvalue: linalg::max_real_eigenvalue(&m),
+            spectral_radius: Some(rho),
+        },
+        closed_loop: m,
+        p: p.x,
+        w: w.x,
+    })
+}
+
+/// `R^ = R + B'P*B`, the discrete input weight of Lemma 1d (`docs/discrete-time.md`, (I1)).
+pub fn discrete_r_hat(problem: &Problem, p_star: &Mat) -> Mat {
+    linalg::symmetrize(&(&problem.r + problem.b.transpose() * p_star * &problem.b))
 }
 
 // ---------------------------------------------------------------------------------------------

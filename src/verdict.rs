@@ -36,6 +36,11 @@ pub enum Reason {
         /// The stability margin that failed (largest real part of the closed-loop eigenvalues).
         margin: f64,
     },
+    /// A discrete-time closed loop is not Schur stable.
+    NotSchurStable {
+        /// The spectral radius of `A + BK` (at least 1).
+        spectral_radius: f64,
+    },
     /// A check of a result against the paper's theory failed (a bound, Lemma 1).
     Check {
         /// What failed.
@@ -56,6 +61,10 @@ impl fmt::Display for Reason {
             Reason::Unstable { margin } => {
                 write!(f, "closed loop not stable (margin {margin:.3e})")
             }
+            Reason::NotSchurStable { spectral_radius } => write!(
+                f,
+                "discrete closed loop not Schur stable (spectral radius {spectral_radius:.6e} >= 1)"
+            ),
             Reason::Check { what } => f.write_str(what),
         }
     }

@@ -161,6 +161,28 @@ pub struct Setup {
     pub settings: SimulationSettings,
 }
 
+/// The simulation is continuous time with the stage cost `x'Qx + u'Ru`: a discrete plant or a
+/// cross weight `N` is refused (a setting error, exit code 2), never simulated as if it were
+/// something else.
+fn continuous_without_cross(problem: &Problem) -> Result<(), ExperimentError> {
+    if problem.is_discrete() {
+        return Err(ExperimentError::Setting(format!(
+            "{}: the adversary experiment (simulate, compare) is not available for a \
+             discrete-time plant ({})",
+            problem.origin,
+            problem.time_domain.describe()
+        )));
+    }
+    if problem.cross.is_some() {
+        return Err(ExperimentError::Setting(format!(
+            "{}: weights.N: the adversary experiment (simulate, compare) does not support a \
+             cross weight N",
+            problem.origin
+        )));
+    }
+    Ok(())
+}
+
 fn positive(name: &str, v: f64) -> Result<f64, ExperimentError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
@@ -178,6 +200,7 @@ impl Setup {
         nominal: &Lqr,
         spec: &ExperimentSpec,
     ) -> Result<Setup, ExperimentError> {
+        continuous_without_cross(problem)?;
         let n = problem.n();
         let (poles, poles_source) = match (&spec.observer_poles, &problem.simulation.observer_poles)
         {
@@ -486,6 +509,7 @@ pub fn simulate_gain(
     label: &str,
     gain: &GainChoice,
 ) -> Result<(RunRecord, AdversaryRun), ExperimentError> {
+    continuous_without_cross(problem)?;
     let sc = Scenario {
         a: &problem.a,
         b: &problem.b,

@@ -95,6 +95,7 @@ pub fn design_error(e: DesignError) -> CliError {
         DesignError::MethodObjective { method, objective } => CliError::Input(format!(
             "--method {method} does not solve --objective {objective}"
         )),
+        e @ DesignError::NotInDiscreteTime { .. } => CliError::Input(format!("--method: {e}")),
         e => CliError::Failed(format!("design failed: {e}")),
     }
 }

@@ -36,6 +36,7 @@ pub struct LqrReport {
 /// Tables for one gain's metrics (shared by `lqr` and `design`).
 pub fn metrics_text(m: &GainMetrics) -> String {
     let mut out = String::new();
+    out.push_str(&format!("Time domain: {}\n", time_domain_text(m)));
     out.push_str(&table::titled_matrix("K", &m.k));
     out.push_str(&table::titled_matrix("A + BK", &m.closed_loop));
     out.push_str(&table::titled_matrix("P", &m.p));
@@ -70,21 +71,32 @@ pub fn metrics_text(m: &GainMetrics) -> String {
     ));
     out.push_str(&table::key_values(&rows));
     out.push_str("Evidence:\n");
-    out.push_str(&table::key_values(&[
-        (
-            "Riccati residual",
-            format!("{:.2e}", m.evidence.riccati_residual),
+    let margin = match m.evidence.spectral_radius {
+        Some(rho) => (
+            "spectral radius of A + BK",
+            format!("{rho:.6e} (Schur stable: < 1)"),
         ),
-        (
-            "Lyapunov residual",
-            format!("{:.2e}", m.evidence.lyapunov_residual),
-        ),
-        (
+        None => (
             "max Re eig(A + BK)",
             format!("{:.4e}", m.evidence.max_real_closed_loop_eigenvalue),
         ),
+    };
+    let (riccati, lyapunov) = if m.time_domain.is_discrete() {
+        ("DARE residual", "Stein residual")
+    } else {
+        ("Riccati residual", "Lyapunov residual")
+    };
+    out.push_str(&table::key_values(&[
+        (riccati, format!("{:.2e}", m.evidence.riccati_residual)),
+        (lyapunov, format!("{:.2e}", m.evidence.lyapunov_residual)),
+        margin,
     ]));
     out
+}
+
+/// `continuous time` or `discrete time, dt = 0.05` for a gain's metrics.
+pub fn time_domain_text(m: &GainMetrics) -> String {
+    m.time_domain.describe()
 }
 
 /// Run `advobs lqr`.
@@ -113,10 +125,12 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     } else {
         let title = problem.name.as_deref().unwrap_or("problem");
         println!(
-            "Nominal LQR design for {title} (n = {}, m = {}, p = {})",
+            "Nominal {} design for {title} (n = {}, m = {}, p = {}; {})",
+            if problem.is_discrete() { "DLQR" } else { "LQR" },
             problem.n(),
             problem.m(),
-            problem.p()
+            problem.p(),
+            problem.time_domain.describe()
         );
         print!("{}", metrics_text(&m));
         println!(

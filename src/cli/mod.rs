@@ -5,6 +5,7 @@
 //! is still printed, with the reason), 2 bad input (unreadable or invalid problem file, bad flag).
 
 pub mod bounds;
+pub mod c2d;
 pub mod certify;
 pub mod common;
 pub mod compare;
@@ -61,6 +62,10 @@ pub enum Command {
     /// Reproduce every numerical result of the paper into a report.
     #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::Args),
+    /// Zero-order-hold discretisation of a continuous problem (exact matrix exponential; the
+    /// sampled-data weights Q_d, N_d, R_d by Van Loan's integral), written as a problem file.
+    #[command(after_help = EXIT_CODES)]
+    C2d(c2d::Args),
 }
 
 /// How a command ended (errors are [`CliError`]).
@@ -121,6 +126,7 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Simulate(a) => simulate::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::C2d(a) => c2d::run(a),
     }
 }
 

@@ -4,11 +4,13 @@
 //! - [`trace_dual`]: Problem 1 exactly, by a scalar dual search over LQR gains (beyond the paper);
 //! - [`trace_sdp`]: Problem 1 by the paper's SDP (Theorem 3, eq. (20), Algorithm 1);
 //! - [`trace_inverse_ccp`]: Problem 2 by the convex-concave procedure (Lemma 4, Algorithm 2);
-//! - [`gradient`]: Problem 2 by a barrier quasi-Newton method on `K` (beyond the paper).
+//! - [`gradient`]: Problem 2 by a barrier quasi-Newton method on `K` (beyond the paper);
+//! - [`discrete`]: Problem 1 for a discrete-time plant (dual search and SDP; issue 16).
 //!
 //! Every method returns a [`DesignResult`]: the gain, its metrics recomputed from `K` by Lyapunov
 //! solves (never read off solver variables), and the evidence.
 
+pub mod discrete;
 pub mod gradient;
 pub mod spec;
 pub mod trace_dual;
@@ -354,6 +356,18 @@ pub enum DesignError {
     /// The method failed without any usable (feasible) result.
     #[error("{0}")]
     Failed(String),
+    /// The method is not available for a discrete-time plant (yet); the message says which
+    /// methods are.
+    #[error(
+        "method {method} ({}) is not available for a discrete-time plant; use {available}",
+        method.objective().problem()
+    )]
+    NotInDiscreteTime {
+        /// The method asked for.
+        method: Method,
+        /// The discrete-time methods that solve the same objective (or a remark).
+        available: &'static str,
+    },
 }
 
 impl DesignError {
@@ -366,6 +380,7 @@ impl DesignError {
             DesignError::BadParameter { .. }
                 | DesignError::MissingParameter { .. }
                 | DesignError::MethodObjective { .. }
+                | DesignError::NotInDiscreteTime { .. }
         )
     }
 }

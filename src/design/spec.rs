@@ -229,7 +229,24 @@ pub fn solve_with(
     let mut ignore = |_: &IterationRecord| {};
     let on_iteration = hooks.on_iteration.unwrap_or(&mut ignore);
     spec.validate()?;
+    if let Some((reduced, shift)) = problem.without_cross_term() {
+        return solve_without_cross(problem, nominal, spec, on_iteration, &reduced, &shift);
+    }
     let lambda = spec.absolute_lambda(nominal.cost)?;
+    if problem.is_discrete() {
+        return match spec.method() {
+            Method::Dual => {
+                super::discrete::solve_dual(problem, nominal, lambda, &spec.dual_settings())
+            }
+            Method::Sdp => {
+                super::discrete::solve_sdp(problem, nominal, lambda, &spec.sdp_settings())
+            }
+            method => Err(DesignError::NotInDiscreteTime {
+                method,
+                available: "--objective trace (Problem 1, methods dual and sdp)",
+            }),
+        };
+    }
     match spec.method() {
         Method::Dual => trace_dual::solve(problem, nominal, lambda, &spec.dual_settings()),
         Method::Sdp => trace_sdp::solve(problem, nominal, lambda, &spec.sdp_settings()),
@@ -242,4 +259,34 @@ pub fn solve_with(
         ),
         Method::Gradient => gradient::solve(problem, nominal, lambda, &spec.gradient_settings()),
     }
+}
+
+/// A problem with a cross weight `N`: solve the equivalent problem without it
+/// ([`Problem::without_cross_term`]: plant `A - BF`, state weight `Q - N F`, gain `K' = K + F`,
+/// `F = R^-1 N'`) and map the gain back, `K = K' - F`. Every metric of `K` on `problem` equals
+/// that of `K'` on the reduced problem; they are recomputed on `problem` all the same.
+fn solve_without_cross(
+    problem: &Problem,
+    nominal: &Lqr,
+    spec: &DesignSpec,
+    on_iteration: &mut dyn FnMut(&IterationRecord),
+    reduced: &Problem,
+    shift: &crate::Mat,
+) -> Result<DesignResult, DesignError> {
+    let reduced_nominal = Lqr {
+        k: &nominal.k + shift,
+        ..nominal.clone()
+    };
+    let hooks = Hooks {
+        on_iteration: Some(on_iteration),
+    };
+    let mut r = solve_with(reduced, &reduced_nominal, spec, hooks)?;
+    let k = &r.metrics.k - shift;
+    r.metrics = crate::metrics::evaluate(problem, nominal, &k, r.metrics.epsilon)?;
+    r.constraint_slack = r.lambda - r.metrics.lq_excess;
+    r.notes.push(
+        "cross weight N eliminated: solved for A - BF, Q - NF with F = R^-1 N', then K = K' - F"
+            .into(),
+    );
+    Ok(r)
 }

@@ -198,6 +198,18 @@ pub enum ModelError {
         /// The offending eigenvalue `(re, im)` (the one with the largest real part).
         eigenvalue: (f64, f64),
     },
+    /// A discrete-time `(A, B)` has an uncontrollable eigenvalue on or outside the unit circle.
+    #[error(
+        "{file}: plant.A, plant.B: the discrete-time (A, B) is not stabilizable: eigenvalue {} of A (|l| = {}, >= 1) is uncontrollable (PBH test: rank [A - lI, B] < n)",
+        fmt_complex(*eigenvalue),
+        fmt_g(eigenvalue.0.hypot(eigenvalue.1))
+    )]
+    NotSchurStabilizable {
+        /// File name.
+        file: String,
+        /// The offending eigenvalue `(re, im)` (the one of largest modulus).
+        eigenvalue: (f64, f64),
+    },
     /// A parameter that must be positive and finite is not.
     #[error("{file}: {key}: must be positive and finite, got {value}")]
     NotPositive {
@@ -271,6 +283,7 @@ impl ModelError {
             | ModelError::NotPsd { file, .. }
             | ModelError::NotPd { file, .. }
             | ModelError::NotStabilizable { file, .. }
+            | ModelError::NotSchurStabilizable { file, .. }
             | ModelError::NotPositive { file, .. }
             | ModelError::StateIndex { file, .. }
             | ModelError::SensorIndex { file, .. }
@@ -283,7 +296,9 @@ impl ModelError {
     pub fn key(&self) -> Option<&str> {
         match self {
             ModelError::Io { .. } | ModelError::Syntax { .. } => None,
-            ModelError::NotStabilizable { .. } => Some("plant"),
+            ModelError::NotStabilizable { .. } | ModelError::NotSchurStabilizable { .. } => {
+                Some("plant")
+            }
             ModelError::SensorIndex { .. } => Some("adversary.C"),
             ModelError::UnknownKey { key, .. }
             | ModelError::MissingKey { key, .. }

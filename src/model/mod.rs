@@ -8,6 +8,7 @@
 //! [plant]
 //! A = [[0.0, 1.0], [0.0, 0.0]]   # n x n state matrix (a list of rows)
 //! B = [[1.0], [1.0]]             # n x m input matrix
+//! # dt = 0.05                    # sample time: x_{k+1} = A x_k + B u_k (absent: dx/dt = Ax + Bu)
 //! [adversary]
 //! C = [[1.0, 0.0]]               # p x n, one row per adversary sensor
 //! # states = [1]                 # ... or the 1-based indices of the measured states
@@ -15,6 +16,7 @@
 //! Q = 0.2                        # a number: that multiple of I; a list: a diagonal; or a matrix
 //! R = 1.0
 //! V = 1.0                        # covariance of x(0)
+//! # N = [[0.0], [0.0]]           # n x m cross weight of x'Qx + 2x'Nu + u'Ru (default 0)
 //! [design]                       # optional defaults; command-line flags override them
 //! lambda = 0.01
 //! epsilon = 1e-4
@@ -39,15 +41,27 @@
 //! ([`PD_TOL`]); `(A, B)` stabilizable (PBH test, [`crate::linalg::pbh`]). The paper's
 //! Assumption 1 (controllability) is recorded, not enforced: see [`Problem::controllability`].
 //!
+//! # Time domain and cross weight (issue 16, `docs/discrete-time.md`)
+//!
+//! `[plant] dt` (positive and finite) makes the plant discrete time, `x_{k+1} = A x_k + B u_k`
+//! ([`TimeDomain::Discrete`]); stabilizability then means that every uncontrollable eigenvalue
+//! of `A` lies strictly inside the unit disc. `[weights] N` (`n x m`) is the cross term of the
+//! stage cost `x'Qx + 2x'Nu + u'Ru` in either time domain; with it the whole weight
+//! `[[Q, N], [N', R]]` must be positive semidefinite ([`PSD_TOL`]), `R` still positive definite.
+//! The time domain is a property of the problem: every analysis and design function dispatches
+//! on [`Problem::time_domain`] itself.
+//!
 //! The code is split along its seams: [`ModelError`] (`error.rs`), reading and writing problem
 //! files (`toml.rs`) and the numerical checks shared by files and [`Problem::new`]
 //! (`validate.rs`).
 
+mod c2d;
 mod error;
 pub mod gain;
 mod toml;
 mod validate;
 
+pub use c2d::{ZeroOrderHold, zero_order_hold};
 pub use error::ModelError;
 pub use gain::{GainFileError, read_gain_file};
 
@@ -95,6 +109,61 @@ pub struct Problem {
     pub origin: String,
     /// Controllability of `(A, B)`, found during validation.
     controllability: Controllability,
+    /// Continuous or discrete time (`[plant] dt`).
+    pub time_domain: TimeDomain,
+    /// The cross weight `N` (n x m) of the stage cost `x'Qx + 2x'Nu + u'Ru` (`[weights] N`);
+    /// `None` when absent or zero.
+    pub cross: Option<Mat>,
+}
+
+/// Whether the plant is `dx/dt = Ax + Bu` or `x_{k+1} = A x_k + B u_k` (`[plant] dt`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub enum TimeDomain {
+    /// Continuous time (the paper's setting).
+    #[default]
+    Continuous,
+    /// Discrete time with sample time `dt > 0` (kept for simulation and reporting).
+    Discrete {
+        /// Sample time.
+        dt: f64,
+    },
+}
+
+impl TimeDomain {
+    /// `true` for [`TimeDomain::Discrete`].
+    pub fn is_discrete(self) -> bool {
+        matches!(self, TimeDomain::Discrete { .. })
+    }
+
+    /// The sample time of a discrete plant.
+    pub fn dt(self) -> Option<f64> {
+        match self {
+            TimeDomain::Continuous => None,
+            TimeDomain::Discrete { dt } => Some(dt),
+        }
+    }
+
+    /// `continuous` or `discrete` (the JSON value of `time_domain`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeDomain::Continuous => "continuous",
+            TimeDomain::Discrete { .. } => "discrete",
+        }
+    }
+
+    /// `continuous time` or `discrete time, dt = 0.05` (for reports).
+    pub fn describe(self) -> String {
+        match self {
+            TimeDomain::Continuous => "continuous time".into(),
+            TimeDomain::Discrete { dt } => format!("discrete time, dt = {dt}"),
+        }
+    }
+}
+
+impl serde::Serialize for TimeDomain {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
 }
 
 /// Optional design parameters from the problem file; command-line flags override them.
@@ -129,7 +198,7 @@ pub enum Controllability {
     /// `(A, B)` is controllable (Assumption 1 holds).
     Controllable,
     /// `(A, B)` is stabilizable but not controllable: these eigenvalues `(re, im)` of `A` (all
-    /// with `Re < 0`) fail the PBH rank test.
+    /// with `Re < 0`, or inside the unit disc for a discrete plant) fail the PBH rank test.
     StabilizableOnly {
         /// The uncontrollable (stable) eigenvalues, as `(re, im)`.
         uncontrollable_eigenvalues: Vec<(f64, f64)>,
@@ -183,7 +252,67 @@ impl Problem {
             v,
             design,
             SimulationDefaults::default(),
+            TimeDomain::Continuous,
+            None,
         )
+    }
+
+    /// The same matrices as a problem in `time_domain`, with the cross weight `cross` (`N`,
+    /// n x m; `None`: zero), validated as a problem file with `[plant] dt` and `[weights] N`
+    /// (module docs): `dt` positive and finite, `[[Q, N], [N', R]] >= 0`, stabilizability in
+    /// the new time domain.
+    pub fn with_time_domain(
+        &self,
+        time_domain: TimeDomain,
+        cross: Option<Mat>,
+    ) -> Result<Problem, ModelError> {
+        validate(
+            &self.origin,
+            self.name.clone(),
+            self.a.clone(),
+            self.b.clone(),
+            self.c.clone(),
+            self.q.clone(),
+            self.r.clone(),
+            self.v.clone(),
+            self.design.clone(),
+            self.simulation.clone(),
+            time_domain,
+            cross,
+        )
+    }
+
+    /// `true` for a discrete-time plant (`[plant] dt`).
+    pub fn is_discrete(&self) -> bool {
+        self.time_domain.is_discrete()
+    }
+
+    /// The cross weight `N` (n x m), zero when the problem has none.
+    pub fn cross_weight(&self) -> Mat {
+        self.cross
+            .clone()
+            .unwrap_or_else(|| Mat::zeros(self.n(), self.m()))
+    }
+
+    /// The equivalent problem without cross term, and the gain shift between the two.
+    ///
+    /// With `F = R^-1 N'`, the stage cost `x'Qx + 2x'Nu + u'Ru` under `u = Kx` equals
+    /// `x'(Q - N R^-1 N')x + v'Rv` under `v = K'x`, `K' = K + F`, for the plant
+    /// `A - BF` (the same closed loop `A + BK = (A - BF) + BK'`), in either time domain. So
+    /// `P`, `W`, `J(K)`, `tr(W V)` and `tr(W_eps^-1 V^-1)` of `K` on this problem are those of
+    /// `K + F` on the returned one, and a design for it maps back by `K = K' - F`.
+    /// `Q - N R^-1 N'` is the Schur complement of `R` in `[[Q, N], [N', R]] >= 0`, so it is
+    /// positive semidefinite. Returns `None` when the problem has no cross term.
+    pub fn without_cross_term(&self) -> Option<(Problem, Mat)> {
+        let n_w = self.cross.as_ref()?;
+        // unwrap-free: R was validated positive definite, so its Cholesky factor exists.
+        let ch = nalgebra::Cholesky::new(crate::linalg::symmetrize(&self.r))?;
+        let f = ch.solve(&n_w.transpose());
+        let mut p = self.clone();
+        p.a = &self.a - &self.b * &f;
+        p.q = crate::linalg::symmetrize(&(&self.q - n_w * &f));
+        p.cross = None;
+        Some((p, f))
     }
 
     /// The same problem with the given simulation settings (validated like the file's

@@ -7,7 +7,7 @@ use std::path::Path;
 use ::toml::{Table, Value};
 
 use super::validate::{check_a, check_b, check_entries, validate};
-use super::{DesignDefaults, ModelError, Problem, SimulationDefaults};
+use super::{DesignDefaults, ModelError, Problem, SimulationDefaults, TimeDomain};
 use crate::Mat;
 
 impl Problem {
@@ -51,6 +51,10 @@ impl Problem {
         check_entries(origin, &b, "plant.B")?;
         check_b(origin, &b, n)?;
         let m = b.ncols();
+        let time_domain = match p.float(plant, "plant", "dt")? {
+            None => TimeDomain::Continuous,
+            Some(dt) => TimeDomain::Discrete { dt },
+        };
 
         let adversary = p.required_table(&table, "adversary")?;
         p.check_keys(adversary, "adversary")?;
@@ -80,6 +84,10 @@ impl Problem {
         let q = p.weight(weights, "Q", n, "n", "states")?;
         let r = p.weight(weights, "R", m, "m", "inputs")?;
         let v = p.weight(weights, "V", n, "n", "states")?;
+        let cross = weights
+            .get("N")
+            .map(|nv| p.matrix(nv, "weights.N"))
+            .transpose()?;
 
         let design = match p.optional_table(&table, "design")? {
             None => DesignDefaults::default(),
@@ -89,7 +97,20 @@ impl Problem {
             None => SimulationDefaults::default(),
             Some(t) => p.simulation(t)?,
         };
-        validate(origin, name, a, b, c, q, r, v, design, simulation)
+        validate(
+            origin,
+            name,
+            a,
+            b,
+            c,
+            q,
+            r,
+            v,
+            design,
+            simulation,
+            time_domain,
+            cross,
+        )
     }
 
     /// A problem file that [`Problem::from_toml_str`] reads back to this problem (numbers are
@@ -115,6 +136,10 @@ impl Problem {
         write_matrix(&mut s, "A", &self.a);
         s.push_str("# Input matrix B (n x m).\n");
         write_matrix(&mut s, "B", &self.b);
+        if let TimeDomain::Discrete { dt } = self.time_domain {
+            s.push_str("# Sample time: x_{k+1} = A x_k + B u_k.\n");
+            let _ = writeln!(s, "dt = {}", toml_float(dt));
+        }
         s.push_str("\n[adversary]\n# Adversary's sensing matrix C (p x n), one row per sensor.\n");
         write_matrix(&mut s, "C", &self.c);
         s.push_str("\n[weights]\n# State weight Q (n x n, PSD).\n");
@@ -123,6 +148,10 @@ impl Problem {
         write_matrix(&mut s, "R", &self.r);
         s.push_str("# Covariance V of x(0) (n x n, PD).\n");
         write_matrix(&mut s, "V", &self.v);
+        if let Some(nw) = &self.cross {
+            s.push_str("# Cross weight N (n x m) of the stage cost x'Qx + 2x'Nu + u'Ru.\n");
+            write_matrix(&mut s, "N", nw);
+        }
         let d = &self.design;
         if d != &DesignDefaults::default() {
             s.push_str("\n[design]\n");
@@ -508,9 +537,9 @@ const TABLE_KEYS: [(&str, &[&str]); 6] = [
             "simulation",
         ],
     ),
-    ("plant", &["A", "B"]),
+    ("plant", &["A", "B", "dt"]),
     ("adversary", &["C", "states"]),
-    ("weights", &["Q", "R", "V"]),
+    ("weights", &["Q", "R", "V", "N"]),
     ("design", &["lambda", "epsilon", "delta", "max_iterations"]),
     ("simulation", &["x0", "observer_poles", "t_end", "seed"]),
 ];

@@ -3,7 +3,7 @@
 
 use super::{
     Controllability, DesignDefaults, ModelError, PD_TOL, PSD_TOL, Problem, SYMMETRY_TOL,
-    SimulationDefaults,
+    SimulationDefaults, TimeDomain,
 };
 use crate::Mat;
 use crate::linalg::{self, pbh};
@@ -20,6 +20,8 @@ pub(super) fn validate(
     v: Mat,
     design: DesignDefaults,
     simulation: SimulationDefaults,
+    time_domain: TimeDomain,
+    cross: Option<Mat>,
 ) -> Result<Problem, ModelError> {
     for (m, key) in [
         (&a, "plant.A"),
@@ -61,7 +63,14 @@ pub(super) fn validate(
     check_pd(file, &v, "weights.V")?;
     check_design(file, &design)?;
     check_simulation(file, &simulation, n)?;
-    let controllability = controllability(file, &a, &b)?;
+    if let TimeDomain::Discrete { dt } = time_domain {
+        positive(file, "plant.dt", Some(dt))?;
+    }
+    let cross = match cross {
+        Some(nw) => check_cross(file, nw, &q, &r)?,
+        None => None,
+    };
+    let controllability = controllability(file, &a, &b, time_domain)?;
     Ok(Problem {
         name,
         a,
@@ -74,7 +83,50 @@ pub(super) fn validate(
         simulation,
         origin: file.to_string(),
         controllability,
+        time_domain,
+        cross,
     })
+}
+
+/// `weights.N`: `n x m`, finite, and `[[Q, N], [N', R]]` positive semidefinite ([`PSD_TOL`]
+/// relative to its largest eigenvalue). Returns `None` for a zero `N`.
+fn check_cross(file: &str, nw: Mat, q: &Mat, r: &Mat) -> Result<Option<Mat>, ModelError> {
+    check_entries(file, &nw, "weights.N")?;
+    let (n, m) = (q.nrows(), r.nrows());
+    if nw.nrows() != n || nw.ncols() != m {
+        return Err(dim(
+            file,
+            "weights.N",
+            format!("{n} x {m}"),
+            &nw,
+            format!("n x m: one row per state, one column per input (n = {n}, m = {m})"),
+        ));
+    }
+    if nw.iter().all(|&x| x == 0.0) {
+        return Ok(None);
+    }
+    let joint = Mat::from_fn(n + m, n + m, |i, j| match (i < n, j < n) {
+        (true, true) => q[(i, j)],
+        (true, false) => nw[(i, j - n)],
+        (false, true) => nw[(j, i - n)],
+        (false, false) => r[(i - n, j - n)],
+    });
+    let ev = linalg::sym_eigenvalues(&joint);
+    let min = ev.last().copied().unwrap_or(0.0);
+    let max_abs = ev.iter().fold(0.0f64, |acc, x| acc.max(x.abs()));
+    let tol = PSD_TOL * max_abs.max(1.0);
+    if min < -tol || !min.is_finite() {
+        return Err(ModelError::InvalidValue {
+            file: file.to_string(),
+            key: "weights.N".into(),
+            message: format!(
+                "the stage weight [[Q, N], [N', R]] is not positive semidefinite: smallest \
+                 eigenvalue {min:.6e} is below -{tol:.1e} (the cost x'Qx + 2x'Nu + u'Ru must be \
+                 >= 0)"
+            ),
+        });
+    }
+    Ok(Some(nw))
 }
 
 /// Non-empty and finite (first non-finite entry reported with its 1-based position).
@@ -265,8 +317,14 @@ pub(super) fn check_simulation(
     positive(file, "simulation.t_end", s.t_end)
 }
 
-/// PBH test: reject unstable uncontrollable modes, record stable ones (Assumption 1).
-fn controllability(file: &str, a: &Mat, b: &Mat) -> Result<Controllability, ModelError> {
+/// PBH test: reject unstable uncontrollable modes (`Re >= 0`, or `|l| >= 1` in discrete
+/// time), record stable ones (Assumption 1).
+fn controllability(
+    file: &str,
+    a: &Mat,
+    b: &Mat,
+    time_domain: TimeDomain,
+) -> Result<Controllability, ModelError> {
     let numerical = |e: linalg::LinalgError| ModelError::Numerical {
         file: file.to_string(),
         key: "plant".into(),
@@ -275,6 +333,25 @@ fn controllability(file: &str, a: &Mat, b: &Mat) -> Result<Controllability, Mode
     let modes = pbh::uncontrollable_modes(a, b, pbh::DEFAULT_PBH_TOL).map_err(numerical)?;
     if modes.is_empty() {
         return Ok(Controllability::Controllable);
+    }
+    if time_domain.is_discrete() {
+        // Outside the open unit disc, with the same relative margin as in continuous time.
+        let margin = pbh::STABILITY_MARGIN * a.norm().max(1.0);
+        let mut outside: Vec<(f64, f64)> = modes
+            .iter()
+            .copied()
+            .filter(|l| l.0.hypot(l.1) >= 1.0 - margin)
+            .collect();
+        outside.sort_by(|x, y| y.0.hypot(y.1).total_cmp(&x.0.hypot(x.1)));
+        if let Some(&eigenvalue) = outside.first() {
+            return Err(ModelError::NotSchurStabilizable {
+                file: file.to_string(),
+                eigenvalue,
+            });
+        }
+        return Ok(Controllability::StabilizableOnly {
+            uncontrollable_eigenvalues: modes,
+        });
     }
     let unstable = pbh::unstable_of(a, modes.clone());
     // Sorted by real part, descending: the first is the most unstable.

@@ -1,0 +1,418 @@
+//! Problem 1 for a discrete-time plant `x_{k+1} = A x_k + B u_k` (issue 16;
+//! `docs/discrete-time.md`, sections (a) and (b)): minimise `tr(W_K V)`, `W_K = M'W_K M + C'C`,
+//! over Schur-stabilizing `K` (`M = A + BK`) with `J(K) - J* <= lambda`.
+//!
+//! [`crate::design::solve`] dispatches here for discrete problems; a cross weight `N` is
+//! eliminated before ([`crate::model::Problem::without_cross_term`]), so both methods below
+//! see `N = 0`.
+//!
+//! # The dual search ([`solve_dual`])
+//!
+//! With `S_K = M S_K M' + V` (the state second moment, `S_K = sum_k M^k V M^k'`), the cyclic
+//! property of the trace gives `tr(W_K V) = tr(S_K C'C)` and `J(K) = tr(S_K (Q + K'RK))`.
+//! Problem 1d is convex (its SDP form below) and `K*` is a Slater point for `lambda > 0`, so
+//! strong duality holds for the single performance constraint, and its Lagrangian is
+//!
+//! ```text
+//! L(K, nu) = tr(S_K (C'C + nu (Q + K'RK))) - nu (J* + lambda)
+//!          = nu tr(S_K ((Q + C'C/nu) + K'RK)) - nu (J* + lambda),
+//! ```
+//!
+//! `nu` times the discrete LQ cost with state weight `Q + C'C/nu`. By the completion of squares
+//! (I1)–(I2) of `docs/discrete-time.md` (for that LQ problem:
+//! `J_nu(K) - J_nu* = tr(S_K K~' (R + B'X_nu B) K~) >= 0`, zero only at its DLQR gain, as
+//! `S_K >= V > 0`) the unique minimiser over stabilizing `K` is the DLQR gain
+//! `K_nu = DLQR(A, B, Q + C'C/nu, R)`, for every `V > 0`. Exchanging two minimisers shows
+//! `(nu1 - nu2)(J(K_nu1) - J(K_nu2)) <= 0`: the excess `J(K_nu) - J*` decreases in `nu` (to 0
+//! as `nu -> inf`), so the optimum is `K_nu*` with `J(K_nu*) = J* + lambda` (complementary
+//! slackness), found by a 1-D root search on `s = ln nu`, one DARE per step: bracketing steps
+//! of 2 in `s`, then the Illinois variant of regula falsi on `f(s) = ln(excess / lambda)`
+//! (which is nearly linear in `s`). The excess is evaluated without cancellation from (I2):
+//! `J(K) - J* = tr(S_K K~' R^ K~)`, `R^ = R + B'P*B`, `K~ = K - K*`.
+//!
+//! **Saturation.** `W_K = C'C + M'W_K M >= C'C`, so `tr(W_K V) >= tr(C V C')` for every `K`
+//! (the first sample `y_0 = C x_0` cannot be hidden). When some stabilizing `K` with
+//! `C(A + BK) = 0` is within budget, the constraint is inactive (`nu* = 0`): the search runs to
+//! the bottom of its range. If the gain found there reaches the floor `tr(CVC')` (to
+//! [`FLOOR_TOLERANCE`]), it is a global optimum and the result is certified; otherwise the
+//! status is [`Status::ConstraintInactive`].
+//!
+//! # The SDP ([`solve_sdp`])
+//!
+//! ```text
+//! minimise    tr(C S C')
+//! subject to  [[S - V, AS + BX], [(AS + BX)', S]] >= 0,
+//!             [[Z, R^{1/2} X], [X' R^{1/2}, S]] >= 0,
+//!             tr(S Q) + tr(Z) <= J* + lambda,
+//! ```
+//!
+//! then `K = X S^-1`. Derivation (`docs/discrete-time.md` (b)): relax `S = MSM' + V` to
+//! `S >= MSM' + V`; a feasible `S > 0` makes `M` Schur stable and `S >= S_K` (positivity of
+//! the Stein solution map), and both `tr(CSC')` and `tr(S Q_K)` are monotone in `S`, so the
+//! relaxation is exact. With `X = KS`, `MSM' = (AS + BX) S^-1 (AS + BX)'`, and the Schur
+//! complement gives the first LMI; `tr(S K'RK) = tr(R^{1/2} X S^-1 X' R^{1/2}) <= tr(Z)` is the
+//! second, as in the paper's (eq:prog3) -> (eq:prog4). Every reported metric is recomputed
+//! from `K` by Stein solves ([`crate::metrics::evaluate`]), not read off the SDP variables.
+
+use super::trace_dual::DualSettings;
+use super::trace_sdp::SdpDesignSettings;
+use super::{
+    DesignError, DesignResult, DualSearchError, Method, Objective, SolverInfo, Status,
+    check_positive,
+};
+use crate::Mat;
+use crate::linalg::{self, LinalgError};
+use crate::lqr::Lqr;
+use crate::metrics;
+use crate::model::Problem;
+use crate::sdp::{Block, MatExpr, Model, SdpSettings};
+use std::time::Instant;
+
+/// Relative tolerance for "the gain reaches the floor `tr(C V C')`" (module docs, saturation).
+pub const FLOOR_TOLERANCE: f64 = 1e-9;
+
+/// One evaluated multiplier of the dual search.
+#[derive(Debug, Clone)]
+struct Point {
+    s: f64,
+    k: Mat,
+    excess: f64,
+}
+
+/// `K_nu = DLQR(A, B, Q + C'C/nu, R)` (paper convention) and its excess `tr(S_K K~'R^K~)`.
+fn evaluate_nu(
+    problem: &Problem,
+    ctc: &Mat,
+    r_hat: &Mat,
+    k_star: &Mat,
+    s: f64,
+) -> Result<Point, LinalgError> {
+    let nu = s.exp();
+    let qn = &problem.q + ctc / nu;
+    let sol = linalg::dare(&problem.a, &problem.b, &qn, &problem.r)?;
+    let k = -sol.gain;
+    let m = &problem.a + &problem.b * &k;
+    let sk = linalg::stein(&m, &problem.v)?;
+    let kt = &k - k_star;
+    let excess = (r_hat * &kt).dot(&(&kt * &sk.x));
+    Ok(Point { s, k, excess })
+}
+
+/// Problem 1 for a discrete plant by the dual search (module docs). `nominal` is the DLQR
+/// design of `problem` ([`crate::lqr::lqr_for`]); the problem has no cross weight.
+pub fn solve_dual(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    settings: &DualSettings,
+) -> Result<DesignResult, DesignError> {
+    check_positive("lambda", lambda)?;
+    let start = Instant::now();
+    let mut notes = vec![format!(
+        "{}: the optimum is the DLQR gain for Q + C'C/nu* (docs/discrete-time.md (a))",
+        problem.time_domain.describe()
+    )];
+    let ctc = problem.c.transpose() * &problem.c;
+    let cnorm = linalg::spectral_norm(&ctc);
+    let finish = |k: Mat,
+                  nu: Option<f64>,
+                  status: Status,
+                  solves: usize,
+                  iterations: usize,
+                  notes: Vec<String>| {
+        finish(
+            problem,
+            nominal,
+            lambda,
+            settings.epsilon,
+            k,
+            nu,
+            status,
+            (solves, iterations, start),
+            notes,
+            Method::Dual,
+        )
+    };
+    if cnorm == 0.0 {
+        notes.push("C = 0: the adversary sees nothing and K* is optimal".to_string());
+        return finish(nominal.k.clone(), None, Status::Converged, 0, 0, notes);
+    }
+    let qnorm = linalg::spectral_norm(&problem.q);
+    let scale = if qnorm > 0.0 { cnorm / qnorm } else { cnorm };
+    let (s_lo, s_hi) = ((scale / settings.range).ln(), (scale * settings.range).ln());
+    if !(s_lo.is_finite() && s_hi.is_finite() && s_lo < s_hi) {
+        return Err(DesignError::DualSearch(DualSearchError::RangeNotFinite {
+            lo: scale / settings.range,
+            hi: scale * settings.range,
+            scale,
+            range: settings.range,
+        }));
+    }
+    let r_hat = metrics::discrete_r_hat(problem, &nominal.p);
+    let mut solves = 0usize;
+    let eval = |s: f64, solves: &mut usize| {
+        *solves += 1;
+        evaluate_nu(problem, &ctc, &r_hat, &nominal.k, s)
+    };
+    let target = lambda.ln();
+    let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
+    let tol = settings.tolerance;
+
+    // Bracket: lo has f >= 0 (too much excess, nu too small), hi has f <= 0.
+    let first = eval(scale.ln(), &mut solves)?;
+    let (mut lo, mut hi) = if f(&first) >= 0.0 {
+        let mut lo = first;
+        loop {
+            if lo.s >= s_hi {
+                return Err(DesignError::DualSearch(
+                    DualSearchError::ExcessAboveLambda {
+                        lambda,
+                        nu_max: s_hi.exp(),
+                    },
+                ));
+            }
+            let p = eval((lo.s + 2.0).min(s_hi), &mut solves)?;
+            if f(&p) <= 0.0 {
+                break (lo, p);
+            }
+            lo = p;
+        }
+    } else {
+        let mut hi = first;
+        loop {
+            let next = if hi.s <= s_lo {
+                None
+            } else {
+                eval((hi.s - 2.0).max(s_lo), &mut solves).ok()
+            };
+            match next {
+                Some(p) if f(&p) >= 0.0 => break (p, hi),
+                Some(p) => hi = p,
+                None => {
+                    // The constraint never binds in the range (module docs, saturation).
+                    let floor = (&problem.c * &problem.v * problem.c.transpose()).trace();
+                    let m = metrics::evaluate(problem, nominal, &hi.k, settings.epsilon)?;
+                    let nu = hi.s.exp();
+                    let status = if m.trace_wv <= floor * (1.0 + FLOOR_TOLERANCE) {
+                        notes.push(format!(
+                            "the performance constraint is inactive: the gain at nu = {nu:.3e} \
+                             reaches the floor tr(C V C') = {floor:.9e} (the first sample cannot \
+                             be hidden), a global optimum, with excess {:.6e} < lambda",
+                            m.lq_excess
+                        ));
+                        Status::Converged
+                    } else {
+                        notes.push(format!(
+                            "the performance constraint is inactive in the search range: the \
+                             excess reached only {:.6e} < lambda = {lambda:e} at nu = {nu:.3e}; \
+                             tr(W V) = {:.9e} is above the floor tr(C V C') = {floor:.9e}",
+                            m.lq_excess, m.trace_wv
+                        ));
+                        Status::ConstraintInactive
+                    };
+                    return finish(hi.k, Some(nu), status, solves, 0, notes);
+                }
+            }
+        }
+    };
+
+    // Illinois regula falsi on the bracket.
+    let (mut flo, mut fhi) = (f(&lo), f(&hi));
+    let mut best = if flo.abs() < fhi.abs() {
+        lo.clone()
+    } else {
+        hi.clone()
+    };
+    let mut iterations = 0usize;
+    let mut converged = f(&best).abs() <= tol;
+    let mut side = 0i8;
+    while !converged && iterations < settings.max_iterations {
+        iterations += 1;
+        let mut s = hi.s - fhi * (hi.s - lo.s) / (fhi - flo);
+        if !(s > lo.s && s < hi.s) {
+            s = 0.5 * (lo.s + hi.s);
+        }
+        let p = eval(s, &mut solves)?;
+        let fp = f(&p);
+        if fp.abs() < f(&best).abs() {
+            best = p.clone();
+        }
+        if fp.abs() <= tol || (hi.s - lo.s).abs() <= 1e-15 * hi.s.abs().max(1.0) {
+            converged = true;
+            break;
+        }
+        if fp > 0.0 {
+            lo = p;
+            flo = fp;
+            if side == -1 {
+                fhi *= 0.5;
+            }
+            side = -1;
+        } else {
+            hi = p;
+            fhi = fp;
+            if side == 1 {
+                flo *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    let status = if converged {
+        Status::Converged
+    } else {
+        notes.push(format!(
+            "dual search stopped after {iterations} iterations with |excess/lambda - 1| = {:.2e}",
+            (best.excess / lambda - 1.0).abs()
+        ));
+        Status::MaxIterations
+    };
+    let nu = best.s.exp();
+    finish(best.k, Some(nu), status, solves, iterations, notes)
+}
+
+/// Problem 1 for a discrete plant by the SDP of the module docs. `nominal` is the DLQR design
+/// of `problem`; the problem has no cross weight.
+pub fn solve_sdp(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    settings: &SdpDesignSettings,
+) -> Result<DesignResult, DesignError> {
+    check_positive("lambda", lambda)?;
+    let start = Instant::now();
+    let (a, b, c, q, r, v) = (
+        &problem.a, &problem.b, &problem.c, &problem.q, &problem.r, &problem.v,
+    );
+    let (n, m) = (problem.n(), problem.m());
+    let budget = nominal.cost + lambda;
+    let rh = linalg::sym_sqrt(r);
+    let build = || -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError> {
+        let mut model = Model::new();
+        let x = model.mat_var(m, n);
+        let s = model.sym_var(n);
+        let z = model.sym_var(m);
+        let (xe, se, ze) = (x.expr(), s.expr(), z.expr());
+        let ms = a * &se + b * &xe;
+        let mst = ms.transpose();
+        let s_minus_v = &se - v;
+        model.psd(&MatExpr::block(&[
+            &[Block::Expr(&s_minus_v), Block::Expr(&ms)],
+            &[Block::Expr(&mst), Block::Expr(&se)],
+        ]))?;
+        model.less_eq(se.dot(q) + ze.trace(), budget)?;
+        let rx = &rh * &xe;
+        let rxt = rx.transpose();
+        model.psd(&MatExpr::block(&[
+            &[Block::Expr(&ze), Block::Expr(&rx)],
+            &[Block::Expr(&rxt), Block::Expr(&se)],
+        ]))?;
+        model.minimise((c * &se * &c.transpose()).trace())?;
+        Ok((model, x, s))
+    };
+    let loose = |reg: f64| SdpSettings {
+        eps_abs: settings.sdp.eps_abs.max(1e-8),
+        eps_rel: settings.sdp.eps_rel.max(1e-8),
+        eps_feas: settings.sdp.eps_feas.max(1e-8),
+        static_regularization: reg.max(settings.sdp.static_regularization),
+        ..settings.sdp.clone()
+    };
+    let attempts = [settings.sdp.clone(), loose(0.0), loose(1e-6)];
+    let mut notes = vec![format!(
+        "{}: the discrete SDP (Schur-complement LMI, docs/discrete-time.md (b))",
+        problem.time_domain.describe()
+    )];
+    let mut found = None;
+    let mut last_err = None;
+    let mut total_iterations = 0usize;
+    for (i, st) in attempts.iter().enumerate() {
+        let (model, x, s) = build()?;
+        let sol = model.solve(st)?;
+        total_iterations += sol.iterations as usize;
+        match sol.require_optimal() {
+            Ok(sol) => {
+                if i > 0 {
+                    notes.push(format!(
+                        "Clarabel needed retry {i} (tolerance {:.0e}, static regularisation {:.0e})",
+                        st.eps_rel, st.static_regularization
+                    ));
+                }
+                found = Some((sol, x, s));
+                break;
+            }
+            Err(e) => {
+                notes.push(format!("attempt {}: {e}", i + 1));
+                last_err = Some(e);
+            }
+        }
+    }
+    let Some((sol, x, s)) = found else {
+        return Err(last_err.map_or_else(
+            || DesignError::Failed("discrete SDP: no attempt ran".into()),
+            DesignError::Sdp,
+        ));
+    };
+    let sv = sol.matrix(&s);
+    let si = linalg::psd::spd_inverse(&sv).ok_or(DesignError::SingularS)?;
+    let k: Mat = sol.matrix(&x) * si;
+    let mut r = finish(
+        problem,
+        nominal,
+        lambda,
+        settings.epsilon,
+        k,
+        None,
+        Status::Converged,
+        (0, total_iterations, start),
+        notes,
+        Method::Sdp,
+    )?;
+    r.solver.primal_residual = Some(sol.primal_residual);
+    r.solver.dual_residual = Some(sol.dual_residual);
+    r.solver.riccati_solves = None;
+    // The SDP's accuracy, not the root finder's, limits the slack: the continuous SDP's rule.
+    if r.status == Status::NotCertified && r.constraint_slack >= -settings.slack_tolerance * budget
+    {
+        r.status = Status::Converged;
+        r.notes.retain(|n| !n.starts_with("constraint violated"));
+    }
+    Ok(r)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn finish(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    epsilon: Option<f64>,
+    k: Mat,
+    nu: Option<f64>,
+    mut status: Status,
+    (solves, iterations, start): (usize, usize, Instant),
+    mut notes: Vec<String>,
+    method: Method,
+) -> Result<DesignResult, DesignError> {
+    let m = metrics::evaluate(problem, nominal, &k, epsilon)?;
+    let slack = lambda - m.lq_excess;
+    if status == Status::Converged && slack < -1e-7 * lambda.max(nominal.cost * 1e-12) {
+        status = Status::NotCertified;
+        notes.push(format!("constraint violated: slack {slack:.3e}"));
+    }
+    Ok(DesignResult {
+        objective: Objective::Trace,
+        method,
+        lambda,
+        status,
+        constraint_slack: slack,
+        dual_multiplier: nu,
+        solver: SolverInfo {
+            iterations,
+            primal_residual: None,
+            dual_residual: None,
+            solve_seconds: start.elapsed().as_secs_f64(),
+            riccati_solves: Some(solves),
+        },
+        metrics: m,
+        history: None,
+        notes,
+    })
+}
