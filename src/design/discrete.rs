@@ -31,11 +31,18 @@
 //! `J(K) - J* = tr(S_K K~' R^ K~)`, `R^ = R + B'P*B`, `K~ = K - K*`.
 //!
 //! **Saturation.** `W_K = C'C + M'W_K M >= C'C`, so `tr(W_K V) >= tr(C V C')` for every `K`
-//! (the first sample `y_0 = C x_0` cannot be hidden). When some stabilizing `K` with
-//! `C(A + BK) = 0` is within budget, the constraint is inactive (`nu* = 0`): the search runs to
-//! the bottom of its range. If the gain found there reaches the floor `tr(CVC')` (to
-//! [`FLOOR_TOLERANCE`]), it is a global optimum and the result is certified; otherwise the
-//! status is [`Status::ConstraintInactive`].
+//! (the first sample `y_0 = C x_0` cannot be hidden), and unlike in continuous time the
+//! unconstrained minimum of `tr(W_K V)` over stabilizing gains is often attained at a finite
+//! cost (e.g. by a `K` with `C(A + BK) = 0`). When the excess stays below `lambda` down to the
+//! bottom of the search range the constraint is inactive (`nu* = 0`), and the optimum is the
+//! minimiser of `L(K, 0) = tr(S_K C'C) = tr(W_K V)` alone: the DLQR gain for the weights
+//! `(C'C, R = 0)` (the DARE solver accepts a singular `R`), whose value `tr(X_0 V)` is the
+//! global minimum of `tr(W_K V)`. It is returned, certified, when it exists and is within
+//! budget. When it does not exist (`R + B'X_0 B` singular, e.g. more inputs than sensors: the
+//! minimisers form a family), the gain `K_nu` at the bottom of the range is returned with its
+//! duality gap: `g(nu) = L(K_nu, nu) = tr(W V) - nu (lambda - excess)` is a lower bound on the
+//! optimum (weak duality), so `K_nu` is optimal to `nu (lambda - excess)`; certified when
+//! that is below [`GAP_TOLERANCE`] `tr(W V)`, [`Status::ConstraintInactive`] otherwise.
 //!
 //! # The SDP ([`solve_sdp`])
 //!
@@ -68,8 +75,9 @@ use crate::model::Problem;
 use crate::sdp::{Block, MatExpr, Model, SdpSettings};
 use std::time::Instant;
 
-/// Relative tolerance for "the gain reaches the floor `tr(C V C')`" (module docs, saturation).
-pub const FLOOR_TOLERANCE: f64 = 1e-9;
+/// Largest duality gap, relative to `tr(W V)`, of a certified result with an inactive
+/// constraint (module docs, saturation).
+pub const GAP_TOLERANCE: f64 = 1e-9;
 
 /// One evaluated multiplier of the dual search.
 #[derive(Debug, Clone)]
@@ -96,6 +104,31 @@ fn evaluate_nu(
     let kt = &k - k_star;
     let excess = (r_hat * &kt).dot(&(&kt * &sk.x));
     Ok(Point { s, k, excess })
+}
+
+/// The `nu = 0` end of the dual search (module docs, saturation): `L(K, 0) = tr(S_K C'C) =
+/// tr(W_K V)`, minimised over all stabilizing gains by the DLQR gain for the weights
+/// `(C'C, R = 0)` (the DARE solver accepts a singular `R`; (I2) with `R^ = B'X_0 B >= 0` shows
+/// the minimum is `tr(X_0 V)`). Returns that gain and `tr(X_0 V)` when it exists, is Schur
+/// stable and its excess is within `lambda`.
+fn inactive_optimum(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    ctc: &Mat,
+    r_hat: &Mat,
+) -> Option<(Mat, f64)> {
+    let m = problem.m();
+    let sol = linalg::dare(&problem.a, &problem.b, ctc, &Mat::zeros(m, m)).ok()?;
+    let k = -sol.gain;
+    let cl = &problem.a + &problem.b * &k;
+    let sk = linalg::stein(&cl, &problem.v).ok()?;
+    let kt = &k - &nominal.k;
+    let excess = (r_hat * &kt).dot(&(&kt * &sk.x));
+    (excess <= lambda).then(|| {
+        let value = (&sol.x * &problem.v).trace();
+        (k, value)
+    })
 }
 
 /// Problem 1 for a discrete plant by the dual search (module docs). `nominal` is the DLQR
@@ -190,26 +223,33 @@ pub fn solve_dual(
                 Some(p) => hi = p,
                 None => {
                     // The constraint never binds in the range (module docs, saturation).
-                    let floor = (&problem.c * &problem.v * problem.c.transpose()).trace();
-                    let m = metrics::evaluate(problem, nominal, &hi.k, settings.epsilon)?;
                     let nu = hi.s.exp();
-                    let status = if m.trace_wv <= floor * (1.0 + FLOOR_TOLERANCE) {
+                    if let Some(r) = inactive_optimum(problem, nominal, lambda, &ctc, &r_hat) {
+                        let (k, x0_value) = r;
                         notes.push(format!(
-                            "the performance constraint is inactive: the gain at nu = {nu:.3e} \
-                             reaches the floor tr(C V C') = {floor:.9e} (the first sample cannot \
-                             be hidden), a global optimum, with excess {:.6e} < lambda",
-                            m.lq_excess
+                            "the performance constraint is inactive (the excess stays below \
+                             lambda down to nu = {nu:.3e}): the nu = 0 gain, DLQR(A, B, C'C, 0), \
+                             minimises tr(W V) over every stabilizing gain (min = tr(X_0 V) = \
+                             {x0_value:.9e}) and is within budget"
                         ));
+                        return finish(k, Some(0.0), Status::Converged, solves + 1, 0, notes);
+                    }
+                    // Weak duality: g(nu) = L(K_nu, nu) = tr(W V) - nu (lambda - excess) is a
+                    // lower bound on the optimum, so the gap of K_nu is nu (lambda - excess).
+                    let tr_wv = metrics::evaluate(problem, nominal, &hi.k, None)?.trace_wv;
+                    let gap = nu * (lambda - hi.excess);
+                    let status = if gap <= GAP_TOLERANCE * tr_wv {
                         Status::Converged
                     } else {
-                        notes.push(format!(
-                            "the performance constraint is inactive in the search range: the \
-                             excess reached only {:.6e} < lambda = {lambda:e} at nu = {nu:.3e}; \
-                             tr(W V) = {:.9e} is above the floor tr(C V C') = {floor:.9e}",
-                            m.lq_excess, m.trace_wv
-                        ));
                         Status::ConstraintInactive
                     };
+                    notes.push(format!(
+                        "the performance constraint is inactive: the excess stays at {:.6e} < \
+                         lambda = {lambda:e} down to nu = {nu:.3e}; the duality gap of that \
+                         gain is nu (lambda - excess) = {gap:.3e} (weak duality; the nu = 0 \
+                         problem DLQR(A, B, C'C, 0) has no usable solution)",
+                        hi.excess
+                    ));
                     return finish(hi.k, Some(nu), status, solves, 0, notes);
                 }
             }
