@@ -34,7 +34,8 @@
 //!   certification rule;
 //! - [`bounds`]: Section III's limits; [`design`]: Problems 1 and 2 ([`sdp`] models their LMIs);
 //! - [`adversary`]: the adversary's observer and the noisy simulation; [`sweep`]: `lambda` sweeps;
-//! - [`report`]: tables, figures and reports; [`cli`]: the command line.
+//! - [`report`]: tables, figures and reports; [`reproduce`]: every result of the paper's
+//!   Section V, checked against [`paper`]'s printed values; [`cli`]: the command line.
 #![forbid(unsafe_code)]
 // `!(x < tol)` is used on purpose throughout: unlike `x >= tol` it is also true for NaN, so a
 // NaN residual or eigenvalue fails a check instead of passing it.
@@ -50,7 +51,9 @@ pub mod lowrank;
 pub mod lqr;
 pub mod metrics;
 pub mod model;
+pub mod paper;
 pub mod report;
+pub mod reproduce;
 pub mod sdp;
 pub mod sweep;
 pub mod verdict;

@@ -12,6 +12,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 
+mod common;
+
+use common::paper;
+
 fn m(rows: &[&[f64]]) -> Mat {
     let r = rows.len();
     let c = rows.first().map_or(0, |x| x.len());
@@ -355,18 +359,19 @@ fn admire() -> (Mat, Mat) {
 fn admire_c() -> Mat {
     // The adversary measures the first, third and fifth states (alpha, p, r).
     let mut c = Mat::zeros(3, 5);
-    for (i, j) in [0, 2, 4].into_iter().enumerate() {
-        c[(i, j)] = 1.0;
+    for (i, state) in paper::ADMIRE_SENSED_STATES.into_iter().enumerate() {
+        c[(i, state - 1)] = 1.0;
     }
     c
 }
 
+/// The paper's observer poles for Figure 4 (`paper::OBSERVER_POLES`), as (re, im) pairs.
 const ADMIRE_OBSERVER_POLES: [(f64, f64); 5] = [
-    (-15.0, 0.0),
-    (-5.0, 0.0),
-    (-2.0, 0.0),
-    (-2.0, 0.0),
-    (-1.0, 0.0),
+    (paper::OBSERVER_POLES[0], 0.0),
+    (paper::OBSERVER_POLES[1], 0.0),
+    (paper::OBSERVER_POLES[2], 0.0),
+    (paper::OBSERVER_POLES[3], 0.0),
+    (paper::OBSERVER_POLES[4], 0.0),
 ];
 
 #[test]
@@ -832,10 +837,7 @@ fn admire_adversary_run() {
     let expect =
         (x0.transpose() * &lq.x * &x0)[(0, 0)] - (x_end.transpose() * &lq.x * &x_end)[(0, 0)];
     assert!((run.summary.final_cost - expect).abs() <= 1e-8 * expect);
-    // The estimation error is finite, and in the second half it is noise-driven: bounded by
-    // the noise level times the observer's gain (a loose sanity bound).
     eprintln!("ADMIRE nominal run: {:?}", run.summary);
-    let lnorm = run.observer.gain.norm();
     for (rms, peak) in run
         .summary
         .rms_error_second_half_per_state
@@ -843,6 +845,84 @@ fn admire_adversary_run() {
         .zip(&run.summary.peak_error_per_state)
     {
         assert!(rms.is_finite() && *rms <= *peak);
-        assert!(*rms < 0.05 * lnorm * 10.0);
     }
+    // The RMS of the estimation error over t in [10, 20], predicted independently: the error
+    // obeys e' = F e - L n(t), F = A + BK - LC, e(0) = x0, and for the sinusoidal noise
+    // n_j(t) = a sum_k sin(w_jk t + phi_jk) its exact solution is the steady-state response
+    // e_ss(t) = sum_jk Im[(i w_jk I - F)^-1 (-a L_j) e^(i (w_jk t + phi_jk))] plus the transient
+    // exp(F t) (x0 - e_ss(0)) (matrix exponential, nalgebra). The simulator is exact for
+    // piecewise-linear noise; linear interpolation of a sinusoid with w <= 1 at h = 0.01 is off by
+    // at most w^2 h^2 / 8 = 1.25e-5 of its amplitude, so the simulated RMS must match the
+    // prediction to well within 1e-4 relative (the old bound, 0.5 ||L||_F, was ~600x too loose
+    // to fail).
+    let predicted =
+        predicted_rms_second_half(&s, &run.observer.gain, &x0, &SimulationSettings::default());
+    for (i, (got, want)) in run
+        .summary
+        .rms_error_second_half_per_state
+        .iter()
+        .zip(&predicted)
+        .enumerate()
+    {
+        assert!(
+            (got - want).abs() <= 1e-4 * want,
+            "state {}: simulated RMS {got} vs predicted {want}",
+            i + 1
+        );
+    }
+}
+
+/// The RMS per state of the estimation error over the samples `t_k = k h >= t_end / 2`, from the
+/// exact solution of `e' = (A + BK - LC) e - L n(t)`, `e(0) = x0`, for the seeded sinusoidal
+/// noise of `settings` (see `admire_adversary_run`).
+fn predicted_rms_second_half(
+    s: &Scenario,
+    l: &Mat,
+    x0: &Vector,
+    settings: &SimulationSettings,
+) -> Vec<f64> {
+    use nalgebra::{Complex, DMatrix, DVector};
+    let n = s.a.nrows();
+    let f = s.closed_loop() - l * s.c;
+    let noise = SinusoidNoise::from_settings(s.c.nrows(), &settings.noise, settings.seed).unwrap();
+    let fc = f.map(|v| Complex::new(v, 0.0));
+    // One complex amplitude z per sinusoid: e_ss(t) = sum Im[z e^(i w t)].
+    let mut terms: Vec<(f64, DVector<Complex<f64>>)> = Vec::new();
+    for (j, (freqs, phases)) in noise.frequencies().iter().zip(noise.phases()).enumerate() {
+        for (&fr, &ph) in freqs.iter().zip(phases) {
+            let w = 2.0 * PI * fr;
+            let lhs = DMatrix::<Complex<f64>>::identity(n, n) * Complex::new(0.0, w) - &fc;
+            let rhs = l
+                .column(j)
+                .map(|v| Complex::new(-noise.magnitude() * v, 0.0))
+                * Complex::new(ph.cos(), ph.sin());
+            terms.push((
+                w,
+                lhs.lu().solve(&rhs).expect("i w is not an eigenvalue of F"),
+            ));
+        }
+    }
+    let steady = |t: f64| -> Vector {
+        let mut e = Vector::zeros(n);
+        for (w, z) in &terms {
+            let rot = Complex::new((w * t).cos(), (w * t).sin());
+            e += z.map(|c| (c * rot).im);
+        }
+        e
+    };
+    let v0 = x0 - steady(0.0);
+    // The simulator's grid: N = ceil(t_end / dt) steps of h = t_end / N (here 2000 of 0.01).
+    let steps = (settings.t_end / settings.dt * (1.0 - 1e-12)).ceil() as usize;
+    let h = settings.t_end / steps as f64;
+    let mut sq = vec![0.0; n];
+    let mut count = 0usize;
+    for k in steps / 2..=steps {
+        let t = k as f64 * h;
+        let e = steady(t) + (&f * t).exp() * &v0;
+        for i in 0..n {
+            sq[i] += e[i] * e[i];
+        }
+        count += 1;
+    }
+    sq.iter().map(|v| (v / count as f64).sqrt()).collect()
 }

@@ -18,16 +18,13 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
-use std::path::PathBuf;
 
 /// Relative slack for comparisons that involve a solver's tolerance.
 const TOL: f64 = 1e-7;
 
-fn load(rel: &str) -> (Problem, Lqr) {
-    let p = Problem::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)).unwrap();
-    let l = lqr_for(&p).unwrap();
-    (p, l)
-}
+mod common;
+
+use common::load;
 
 fn randn(rng: &mut ChaCha8Rng, r: usize, c: usize) -> Mat {
     Mat::from_fn(r, c, |_, _| StandardNormal.sample(rng))

@@ -1,37 +1,33 @@
 //! Algorithm 2 (the sequential SDP for Problem 2: Lemma 4, eq. (17), Theorem 4, Remark 5)
 //! against independent numbers: the paper's printed closed loops for the intuitive example
-//! (Section V-A), a brute-force optimum over `K` for `lambda = 0.1` (`T = 20003.9`), the
+//! (Section V-A), a brute-force optimum over `K` for `lambda = 0.1` (`T = 20003.9`,
+//! `paper::BRUTE_FORCE_T_01`, computed from scratch by `tests/brute_force.rs`), the
 //! majorisation identities of (17) (`tr(Y V^-1) <= T(K)`, monotone CCP objective), Lyapunov
 //! recomputation of every reported metric, and the qualitative ADMIRE pattern of Table I.
 
 use advobs::Mat;
 use advobs::design::trace_inverse_ccp::{self as ccp, CcpSettings, Split};
 use advobs::design::{DesignError, DesignResult, IterationRecord, Method, Objective, Status};
-use advobs::lqr::{Lqr, lqr_for};
+use advobs::lqr::Lqr;
 use advobs::metrics;
 use advobs::model::Problem;
-use std::path::Path;
+
+mod common;
+
+use common::{max_abs_diff, paper};
 
 fn load(name: &str) -> (Problem, Lqr) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("examples")
-        .join(name);
-    let p = Problem::load(&path).expect("example file loads");
-    let nominal = lqr_for(&p).expect("LQR solves");
-    (p, nominal)
+    common::load(&format!("examples/{name}"))
 }
 
 /// The paper's `A + B K_hat` for `lambda = 0.01` (Section V-A).
 fn paper_closed_loop_001() -> Mat {
-    Mat::from_row_slice(2, 2, &[-0.4873, 0.1905, -0.4873, -0.8095])
+    common::paper_matrix(&paper::CLOSED_LOOP_001)
 }
 
-/// Brute-force optimum of Problem 2 on the intuitive example, `lambda = 0.1`, `eps = 1e-4`.
-const BRUTE_FORCE_T_01: f64 = 20003.9;
-
-fn max_abs_diff(a: &Mat, b: &Mat) -> f64 {
-    (a - b).abs().max()
-}
+/// Brute-force optimum of Problem 2 on the intuitive example, `lambda = 0.1`, `eps = 1e-4`
+/// (`tests/brute_force.rs`).
+const BRUTE_FORCE_T_01: f64 = paper::BRUTE_FORCE_T_01;
 
 fn t_of(r: &DesignResult) -> f64 {
     r.metrics
@@ -158,7 +154,12 @@ fn intuitive_lambda_001_reproduces_the_paper() {
         "A + BK_hat = {} differs by {d}",
         r.metrics.closed_loop
     );
-    assert!((t_of(&r) - 83.815).abs() < 5e-3, "T = {}", t_of(&r));
+    // The brute-force optimum at lambda = 0.01 (`paper::BRUTE_FORCE_T_001`, `tests/brute_force.rs`).
+    assert!(
+        (t_of(&r) - paper::BRUTE_FORCE_T_001).abs() < 5e-3,
+        "T = {}",
+        t_of(&r)
+    );
     let h = r.history.as_ref().unwrap();
     assert!(
         (10..=30).contains(&(h.len() - 1)),
@@ -593,7 +594,8 @@ fn cli_design_trace_inverse_json() {
     assert_eq!(v["history"].as_array().unwrap().len(), 4);
 }
 
-/// The CLI's default split (whitened) reaches the brute-force optimum T = 20003.9 at
+/// The CLI's default split (whitened) reaches the brute-force optimum T = 20003.9
+/// (`paper::BRUTE_FORCE_T_01`, `tests/brute_force.rs`) at
 /// lambda = 0.1 and says so with exit code 0; `--split paper` is Lemma 4 as printed.
 #[test]
 fn cli_default_split_reaches_the_optimum_at_lambda_01() {
@@ -619,7 +621,7 @@ fn cli_default_split_reaches_the_optimum_at_lambda_01() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "converged");
     let t = v["trace_Weps_inv_Vinv"].as_f64().unwrap();
-    assert!(t >= 0.99 * 20003.9, "T = {t}");
+    assert!(t >= 0.99 * BRUTE_FORCE_T_01, "T = {t}");
     assert!(v["lq_excess"].as_f64().unwrap() <= 0.1 * (1.0 + 1e-9));
     let notes = v["notes"].to_string();
     assert!(notes.contains("Whitened"), "{notes}");

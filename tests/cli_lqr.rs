@@ -2,6 +2,10 @@
 
 use std::process::Command;
 
+mod common;
+
+use common::paper;
+
 fn advobs(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_advobs"))
         .args(args)
@@ -13,11 +17,11 @@ fn advobs(args: &[&str]) -> std::process::Output {
 #[test]
 fn lqr_prints_the_papers_closed_loop() {
     // The paper: A + BK* = [[-0.4472, 0.3095], [-0.4472, -0.6905]].
-    let paper = [[-0.4472, 0.3095], [-0.4472, -0.6905]];
+    let printed = paper::CLOSED_LOOP_STAR;
     let out = advobs(&["lqr", "examples/intuitive.toml", "--json"]);
     assert_eq!(out.status.code(), Some(0));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for (i, row) in paper.iter().enumerate() {
+    for (i, row) in printed.iter().enumerate() {
         for (j, want) in row.iter().enumerate() {
             let got = v["closed_loop"][i][j].as_f64().unwrap();
             assert!((got - want).abs() < 5e-5, "({i},{j}): {got} vs {want}");

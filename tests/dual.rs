@@ -6,14 +6,11 @@ use advobs::lqr::lqr_for;
 use advobs::metrics;
 use advobs::model::Problem;
 use nalgebra::dmatrix;
-use std::path::Path;
+
+mod common;
 
 fn intuitive() -> Problem {
-    Problem::load(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/examples/intuitive.toml"
-    )))
-    .unwrap()
+    common::example("intuitive")
 }
 
 #[test]

@@ -17,15 +17,9 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 use std::path::PathBuf;
 
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-fn load(rel: &str) -> (Problem, Lqr) {
-    let p = Problem::load(&root().join(rel)).expect("problem file");
-    let l = lqr_for(&p).expect("lqr");
-    (p, l)
-}
+use common::{load, paper, root};
 
 /// `T(K)` and the excess recomputed by the metrics layer (`None` when not stabilizing).
 fn t_and_excess(p: &Problem, l: &Lqr, k: &Mat, eps: f64) -> Option<(f64, f64)> {
@@ -220,7 +214,8 @@ fn intuitive_lambda_0_1_reaches_the_paper_value() {
     let r = grad::solve(&p, &l, 0.1, &settings()).unwrap();
     let t = check_result(&p, &l, &r, 0.1);
     eprintln!("lambda 0.1: T = {t}, status {:?}, {:?}", r.status, r.notes);
-    assert!(t >= 0.999 * 20003.9, "T = {t}");
+    // The brute-force optimum (`paper::BRUTE_FORCE_T_01`, from `tests/brute_force.rs`).
+    assert!(t >= 0.999 * paper::BRUTE_FORCE_T_01, "T = {t}");
     assert_eq!(r.status, Status::Converged, "{:?}", r.notes);
     // Active constraint: on the boundary to 1e-9 (relative).
     assert!(
@@ -230,97 +225,29 @@ fn intuitive_lambda_0_1_reaches_the_paper_value() {
     );
 }
 
-/// Brute force over the two gain entries: the maximum of `T` on the boundary `E = lambda`,
-/// parametrised by the direction angle from `K*` (radius by bisection, angle by a fine grid and
-/// golden-section refinement), and a 2-D grid over the feasible set that must not beat it.
-fn brute_force_intuitive(p: &Problem, l: &Lqr, lambda: f64) -> (f64, Mat) {
-    let eps = 1e-4;
-    let at = |th: f64, r: f64| {
-        let mut k = l.k.clone();
-        k[(0, 0)] += r * th.cos();
-        k[(0, 1)] += r * th.sin();
-        k
-    };
-    // Radius where the excess reaches lambda along the ray at angle th.
-    let radius = |th: f64| {
-        let feasible =
-            |r: f64| matches!(t_and_excess(p, l, &at(th, r), eps), Some((_, e)) if e <= lambda);
-        let mut hi = 0.01;
-        while feasible(hi) {
-            hi *= 2.0;
-        }
-        let mut lo = 0.0;
-        for _ in 0..80 {
-            let mid = 0.5 * (lo + hi);
-            if feasible(mid) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        lo
-    };
-    let t_on_boundary = |th: f64| {
-        let r = radius(th);
-        (t_and_excess(p, l, &at(th, r), eps).unwrap().0, r)
-    };
-    let n_grid = 720;
-    let two_pi = 2.0 * std::f64::consts::PI;
-    let mut best = (f64::NEG_INFINITY, 0.0);
-    let mut r_max: f64 = 0.0;
-    for i in 0..n_grid {
-        let th = two_pi * i as f64 / n_grid as f64;
-        let (t, r) = t_on_boundary(th);
-        r_max = r_max.max(r);
-        if t > best.0 {
-            best = (t, th);
-        }
-    }
-    // Golden-section refinement around the best grid angle.
-    let h = two_pi / n_grid as f64;
-    let (mut a, mut b) = (best.1 - h, best.1 + h);
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    for _ in 0..60 {
-        let c = b - g * (b - a);
-        let d = a + g * (b - a);
-        if t_on_boundary(c).0 > t_on_boundary(d).0 {
-            b = d;
-        } else {
-            a = c;
-        }
-    }
-    let th = 0.5 * (a + b);
-    let (t_best, r) = t_on_boundary(th);
-    // No interior point of a 2-D grid does better than the boundary optimum.
-    let n2 = 201;
-    let mut grid_best = f64::NEG_INFINITY;
-    for i in 0..n2 {
-        for j in 0..n2 {
-            let mut k = l.k.clone();
-            k[(0, 0)] += r_max * (2.0 * i as f64 / (n2 - 1) as f64 - 1.0);
-            k[(0, 1)] += r_max * (2.0 * j as f64 / (n2 - 1) as f64 - 1.0);
-            if let Some((t, e)) = t_and_excess(p, l, &k, eps)
-                && e <= lambda
-            {
-                grid_best = grid_best.max(t);
-            }
-        }
-    }
+/// Brute force over the two gain entries (`common::intuitive2::brute_force_problem2`: the
+/// boundary `E = lambda` scanned in 720 directions from `K*` with golden-section refinement, a
+/// polar grid of the feasible set and a local search that must not beat it; every equation
+/// solved from scratch for 2 x 2 matrices).
+fn brute_force_intuitive(lambda: f64) -> (f64, Mat) {
+    let bf = common::intuitive2::brute_force_problem2(lambda, 1e-4);
+    // No feasible point of the polar grid, nor a local search from the best interior one, does
+    // better than the boundary optimum.
     assert!(
-        grid_best <= t_best * (1.0 + 1e-9),
-        "grid {grid_best} > boundary {t_best}"
+        bf.grid_best <= bf.t * (1.0 + 1e-9) && bf.interior_refined <= bf.t * (1.0 + 1e-9),
+        "{bf:?}"
     );
-    (t_best, at(th, r))
+    (bf.t, Mat::from_row_slice(1, 2, &[bf.k[0], bf.k[1]]))
 }
 
 #[test]
 fn intuitive_lambda_0_01_matches_brute_force() {
     let (p, l) = load("examples/intuitive.toml");
     let lambda = 0.01;
-    let (t_bf, k_bf) = brute_force_intuitive(&p, &l, lambda);
+    let (t_bf, k_bf) = brute_force_intuitive(lambda);
     eprintln!("brute force: T = {t_bf}, K = {k_bf}");
     assert!(
-        (t_bf - 83.815).abs() <= 1e-4 * 83.815,
+        (t_bf - paper::BRUTE_FORCE_T_001).abs() <= 1e-4 * paper::BRUTE_FORCE_T_001,
         "brute force T = {t_bf}"
     );
     let r = grad::solve(&p, &l, lambda, &settings()).unwrap();
@@ -330,7 +257,7 @@ fn intuitive_lambda_0_01_matches_brute_force() {
         (t - t_bf).abs() <= 1e-4 * t_bf,
         "T = {t} vs brute force {t_bf}"
     );
-    assert!((t - 83.815).abs() <= 1e-4 * 83.815);
+    assert!((t - paper::BRUTE_FORCE_T_001).abs() <= 1e-4 * paper::BRUTE_FORCE_T_001);
     assert_eq!(r.status, Status::Converged, "{:?}", r.notes);
     assert!((&r.metrics.k - &k_bf).norm() <= 1e-2 * k_bf.norm());
 }

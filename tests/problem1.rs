@@ -10,27 +10,10 @@ use advobs::metrics;
 use advobs::model::Problem;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
-use std::path::Path;
 
-fn example(name: &str) -> Problem {
-    let path = format!("{}/examples/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-    Problem::load(Path::new(&path)).unwrap()
-}
+mod common;
 
-/// A random controllable system: A = randn/sqrt(n), m = max(1, n/2), C = first max(1, n/2) states.
-fn random_problem(n: usize, seed: u64) -> Problem {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let m = (n / 2).max(1);
-    let p = (n / 2).max(1);
-    let s = 1.0 / (n as f64).sqrt();
-    let mut g = || -> f64 { StandardNormal.sample(&mut rng) };
-    let a = Mat::from_fn(n, n, |_, _| s * g());
-    let b = Mat::from_fn(n, m, |_, _| g());
-    let c = Mat::from_fn(p, n, |i, j| if i == j { 1.0 } else { 0.0 });
-    let eye = |k| Mat::identity(k, k);
-    Problem::new(None, a, b, c, eye(n), eye(m), eye(n), Default::default()).unwrap()
-}
+use common::{example, random_problem};
 
 fn agree(p: &Problem, lambda: f64, what: &str) -> (DesignResult, DesignResult) {
     let nom = lqr_for(p).unwrap();

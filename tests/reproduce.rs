@@ -1,19 +1,91 @@
 //! `advobs reproduce` end to end (issue 7): the report's files, the finiteness of every number in
 //! `results.json` (with a reason for every `null`), the paper's printed matrices of Section V-A,
-//! the nominal row of Table I against the data file's caveat, and a self-contained HTML page
-//! that shows every figure. Also: a bad `--out` is exit code 2.
+//! every finding the paper makes about its intuitive example (all must hold), the expected
+//! verdict of every ADMIRE finding (the known non-matches listed with the reason), the nominal
+//! row of Table I against the data file's caveat, and a self-contained HTML page that shows every
+//! figure. Also: a bad `--out` is exit code 2.
 
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
+
+mod common;
+
+use common::paper;
 
 fn advobs() -> Command {
     Command::new(env!("CARGO_BIN_EXE_advobs"))
 }
 
 /// The paper's `A + B K*` and `A + B K_hat` at `lambda = 0.01` (Section V-A).
-const PAPER_STAR: [[f64; 2]; 2] = [[-0.4472, 0.3095], [-0.4472, -0.6905]];
-const PAPER_001: [[f64; 2]; 2] = [[-0.4873, 0.1905], [-0.4873, -0.8095]];
+const PAPER_STAR: [[f64; 2]; 2] = paper::CLOSED_LOOP_STAR;
+const PAPER_001: [[f64; 2]; 2] = paper::CLOSED_LOOP_001;
+
+/// The findings the paper makes about its intuitive example (Section V-A, TeX lines 586–593, and
+/// Figure 1, TeX line 595), by id: every one must hold on our numbers.
+const INTUITIVE_FINDINGS: [&str; 5] = [
+    "intuitive_nominal_matrix",
+    "intuitive_lambda_001_matrix",
+    "intuitive_lambda_01_objective",
+    "intuitive_decoupling",
+    "intuitive_tradeoff",
+];
+/// See [`INTUITIVE_FINDINGS`]: the discussion of Figure 1.
+const FIGURE1_FINDINGS: [&str; 5] = [
+    "fig1_bounds_problem1",
+    "fig1_bounds_problem2",
+    "fig1_tighter_for_problem1",
+    "fig1_problem1_diminishing_payoff",
+    "fig1_problem2_steeper_payoff",
+];
+
+/// The paper's findings on ADMIRE (Table I, Figures 3 and 4) with the verdict expected on
+/// `examples/admire.toml`, the public linearisation (the paper's own model is not public, so its
+/// Table I cannot be matched number for number; `docs/table1.md`). `false` marks a known
+/// non-match, with the reason.
+const ADMIRE_EXPECTED: [(&str, bool, &str); 14] = [
+    ("alg1_larger_eigenvalues", true, ""),
+    ("alg1_smallest_unchanged", true, ""),
+    (
+        "alg1_only_l2_l4",
+        false,
+        "on the public model Algorithm 1 lowers lambda_1 (56%) and lambda_3 (33%) as well; the \
+         paper's lambda_1 barely moves because its lambda_1 (9.79) is 2.7x its lambda_2, ours \
+         (3.55) 6.9x, so here the largest eigenvalue is the cheapest to lower",
+    ),
+    ("alg2_smallest_down", true, ""),
+    ("alg2_trace_inverse_up", true, ""),
+    ("alg2_trace_unchanged", true, ""),
+    ("gradient_smallest_down", true, ""),
+    ("gradient_trace_inverse_up", true, ""),
+    ("gradient_trace_unchanged", true, ""),
+    ("fig3_smallest_moves_most", true, ""),
+    ("fig3_trace_inverse_rises", true, ""),
+    (
+        "fig4_alg1_magnifies_every_state",
+        false,
+        "on the public model Algorithm 1's gain lowers the adversary's error in x3 (p, roll \
+         rate; 0.69x) while raising it elsewhere (x5 2.1x): its observer gain norm is smaller \
+         than K*'s (11.1 vs 12.4), so the noise is amplified less in that direction",
+    ),
+    ("fig4_alg2_fourth_state", true, ""),
+    ("fig4_alg2_costs_more", true, ""),
+];
+
+/// The findings under `key` in `v` as `(id, holds, evidence)`.
+fn findings(v: &Value) -> Vec<(String, bool, String)> {
+    v.as_array()
+        .expect("a list of findings")
+        .iter()
+        .map(|f| {
+            (
+                f["id"].as_str().expect("id").to_string(),
+                f["holds"].as_bool().expect("holds"),
+                format!("{}: {}", f["claim"], f["evidence"]),
+            )
+        })
+        .collect()
+}
 
 fn walk(v: &Value, path: &str, numbers: &mut usize, nulls: &mut Vec<String>) {
     match v {
@@ -209,6 +281,35 @@ fn reproduce_writes_a_complete_report() {
         assert!((got / want - 1.0).abs() < 0.01, "eig W {got} vs {want}");
     }
     assert!(json["admire"]["findings"].as_array().unwrap().len() >= 5);
+
+    // Every finding the paper makes about its intuitive example holds.
+    let intuitive = findings(&json["intuitive"]["findings"]);
+    let figure1 = findings(&json["sweep_findings"]);
+    for (list, ids) in [
+        (&intuitive, &INTUITIVE_FINDINGS),
+        (&figure1, &FIGURE1_FINDINGS),
+    ] {
+        let got: Vec<&str> = list.iter().map(|f| f.0.as_str()).collect();
+        assert_eq!(got, ids.to_vec(), "the intuitive example's findings");
+        for (id, holds, text) in list {
+            assert!(holds, "{id} does not hold: {text}");
+        }
+    }
+    // ADMIRE: every finding has its expected verdict (the known non-matches included).
+    let mut admire = findings(&json["admire"]["findings"]);
+    admire.extend(findings(&json["admire"]["figure3_findings"]));
+    admire.extend(findings(&json["figure4"]["findings"]));
+    let got: Vec<&str> = admire.iter().map(|f| f.0.as_str()).collect();
+    let want: Vec<&str> = ADMIRE_EXPECTED.iter().map(|e| e.0).collect();
+    assert_eq!(got, want, "the ADMIRE findings");
+    for ((id, holds, text), (_, expected, why)) in admire.iter().zip(ADMIRE_EXPECTED) {
+        assert_eq!(
+            *holds,
+            expected,
+            "{id}: expected {} ({why}): {text}",
+            if expected { "to hold" } else { "not to hold" }
+        );
+    }
 
     // The HTML page: self-contained and showing every figure inline.
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();

@@ -7,34 +7,20 @@
 //! cargo test --release --test stress -- --ignored --nocapture
 //! ```
 
-use advobs::Mat;
 use advobs::design::trace_dual::{self, DualSettings};
 use advobs::design::trace_inverse_ccp::{self, CcpSettings};
 use advobs::design::{DesignResult, Status};
 use advobs::linalg;
 use advobs::lqr::{self, Lqr};
 use advobs::model::Problem;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use std::path::Path;
 use std::process::Command;
 use std::sync::Arc;
 use std::time::Instant;
 
-/// A random stabilizable system: `A = randn / sqrt(n)`, `m = p = n / 2`, `C` = the first `n / 2`
-/// states, `Q = R = V = I`.
-fn random_problem(n: usize, seed: u64) -> Problem {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (m, p) = ((n / 2).max(1), (n / 2).max(1));
-    let s = 1.0 / (n as f64).sqrt();
-    let mut g = || -> f64 { StandardNormal.sample(&mut rng) };
-    let a = Mat::from_fn(n, n, |_, _| s * g());
-    let b = Mat::from_fn(n, m, |_, _| g());
-    let c = Mat::from_fn(p, n, |i, j| if i == j { 1.0 } else { 0.0 });
-    let eye = |k| Mat::identity(k, k);
-    Problem::new(None, a, b, c, eye(n), eye(m), eye(n), Default::default()).expect("problem")
-}
+mod common;
+
+use common::random_problem;
 
 /// Largest relative difference of the gains and the metrics of two results; `true` if bitwise.
 fn compare(a: &DesignResult, b: &DesignResult) -> (f64, bool) {

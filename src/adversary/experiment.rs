@@ -20,8 +20,8 @@ use serde::Serialize;
 /// Largest relative observer-pole error accepted as certified.
 pub const POLE_ERROR_LIMIT: f64 = 1e-6;
 
-/// The paper's observer poles for ADMIRE (Section V-B).
-pub const PAPER_OBSERVER_POLES: [f64; 5] = [-15.0, -5.0, -2.0, -2.0, -1.0];
+/// The paper's observer poles for ADMIRE (Section V-B; [`crate::paper::OBSERVER_POLES`]).
+pub use crate::paper::OBSERVER_POLES as PAPER_OBSERVER_POLES;
 
 /// How much faster than the nominal closed loop the default observer poles are.
 pub const DEFAULT_POLE_FACTOR: f64 = 3.0;

@@ -1,12 +1,15 @@
 //! The paper's figures built from the engines' results: Figure 1 (the values of Problems 1 and 2
 //! against `lambda`, with the lower bounds of Theorem 2 and Proposition 1) and Figure 2 (Lemma 1's
-//! `f(lambda)` with the measured gain distances), from a [`SweepReport`]. Figure 4's layout is in
+//! `f(lambda)` with the measured gain distances), from a [`SweepReport`]; Figure 3 (the Gramian's
+//! eigenvalues along Algorithm 2's iterations), from a design's history. Figure 4's layout is in
 //! [`super::trajectories`].
 
 use super::format;
 use super::plot::{self, Figure, LegendPosition, Line, Marker, Panel, Rgb, Series, VLine};
+use crate::design::IterationRecord;
 use crate::sweep::{ObjectiveOutcome, SweepPoint, SweepReport, lambda_grid};
 use crate::verdict::Certification;
+use std::fmt::Write as _;
 
 const C_DATA: Rgb = Rgb(0, 114, 178);
 const C_BOUND: Rgb = Rgb(213, 94, 0);
@@ -14,6 +17,7 @@ const C_PROP: Rgb = Rgb(0, 158, 115);
 const C_FAIL: Rgb = Rgb(200, 0, 0);
 const C_WARN: Rgb = Rgb(230, 159, 0);
 const C_STAR: Rgb = Rgb(120, 120, 120);
+const C_EXTRA: Rgb = Rgb(204, 121, 167);
 
 /// A dense log grid over `[lo, hi]` for drawing the bounds as curves.
 fn dense_grid(lo: f64, hi: f64, n: usize) -> Vec<f64> {
@@ -239,4 +243,125 @@ pub fn f_figure(report: &SweepReport) -> Figure {
     );
     fig.panel_size = (820, 560);
     fig
+}
+
+/// Figure 1 as the reproduction report draws it: [`tradeoff_figure`] titled `title`, with
+/// Problem 2's line labelled `trace_inverse_label` and, when given, a second method's certified
+/// values of `T` at the same `lambda`s (`extra`: legend label and outcomes, one per point) as
+/// extra markers.
+pub fn figure1(
+    report: &SweepReport,
+    title: &str,
+    trace_inverse_label: &str,
+    extra: Option<(&str, &[ObjectiveOutcome])>,
+) -> Figure {
+    let mut fig = tradeoff_figure(report);
+    fig.title = Some(title.to_string());
+    if let Some(p2) = fig.panels.get_mut(1) {
+        if let Some(first) = p2.series.first_mut() {
+            first.label = trace_inverse_label.into();
+        }
+        if let Some((label, outcomes)) = extra {
+            let pts: Vec<(f64, f64)> = report
+                .points
+                .iter()
+                .zip(outcomes)
+                .filter(|(_, o)| o.status.is_certified())
+                .filter_map(|(p, o)| o.value.map(|t| (p.lambda, t)))
+                .collect();
+            p2.series.insert(
+                1,
+                Series::markers(label, pts, Marker::Triangle).with_color(C_EXTRA),
+            );
+        }
+    }
+    fig
+}
+
+/// Figure 2 as the reproduction report draws it: [`f_figure`] titled `title`.
+pub fn figure2(report: &SweepReport, title: &str) -> Figure {
+    let mut fig = f_figure(report);
+    fig.title = Some(title.to_string());
+    fig
+}
+
+/// Figure 3: the eigenvalues `lambda_i(W)` (left, log scale) and `tr(W^-1)` with Problem 2's
+/// objective `T` (right) along the iterations `history` of Algorithm 2.
+pub fn figure3(history: &[IterationRecord], title: &str) -> Figure {
+    let h = history;
+    let n = h.first().map_or(0, |x| x.gramian_eigenvalues.len());
+    let mut eig = Panel::new(
+        "Eigenvalues λᵢ(W) of the observability Gramian",
+        "iteration j of Algorithm 2",
+        "λᵢ(W)",
+    )
+    .log_axes(false, true)
+    .with_legend(LegendPosition::LowerLeft);
+    for i in 0..n {
+        let pts: Vec<(f64, f64)> = h
+            .iter()
+            .map(|x| {
+                (
+                    x.iteration as f64,
+                    x.gramian_eigenvalues.get(i).copied().unwrap_or(f64::NAN),
+                )
+            })
+            .collect();
+        eig = eig.with_series(
+            Series::line(format!("λ{}", format::subscript(i + 1)), pts)
+                .with_color(plot::PALETTE[i % plot::PALETTE.len()]),
+        );
+    }
+    let tr = Panel::new(
+        "Trace of the inverse Gramian",
+        "iteration j of Algorithm 2",
+        "tr(W⁻¹)",
+    )
+    .log_axes(false, true)
+    .with_legend(LegendPosition::LowerRight)
+    .with_series(
+        Series::line(
+            "tr(W⁻¹)",
+            h.iter()
+                .map(|x| (x.iteration as f64, x.trace_winv.unwrap_or(f64::NAN)))
+                .collect(),
+        )
+        .with_color(plot::PALETTE[0]),
+    )
+    .with_series(
+        Series::line(
+            "T = tr(W_ε⁻¹V⁻¹) (Problem 2's objective)",
+            h.iter().map(|x| (x.iteration as f64, x.t)).collect(),
+        )
+        .with_line(Line::Dashed)
+        .with_color(plot::PALETTE[1]),
+    );
+    Figure::row(Some(title.to_string()), vec![eig, tr])
+}
+
+/// Figure 3's data as CSV: one row per iteration with the eigenvalues of `W`, `tr(W^-1)`, `T`,
+/// `tr(Y)`, the excess and feasibility (empty cells for undefined values).
+pub fn figure3_csv(history: &[IterationRecord]) -> String {
+    let n = history.first().map_or(0, |x| x.gramian_eigenvalues.len());
+    let mut s = String::from("iteration");
+    for i in 0..n {
+        let _ = write!(s, ",lambda_{}", i + 1);
+    }
+    s.push_str(",trace_Winv,T,trace_Y,lq_excess,feasible\n");
+    for x in history {
+        s.push_str(&x.iteration.to_string());
+        for v in &x.gramian_eigenvalues {
+            let _ = write!(s, ",{v:e}");
+        }
+        let _ = writeln!(
+            s,
+            ",{},{:e},{},{:e},{}",
+            x.trace_winv.map_or(String::new(), |v| format!("{v:e}")),
+            x.t,
+            x.trace_y.map_or(String::new(), |v| format!("{v:e}")),
+            x.lq_excess,
+            x.feasible
+        );
+    }
+    s
 }

@@ -72,6 +72,19 @@ pub fn superscript(k: i32) -> String {
     s
 }
 
+/// A matrix on one line with `decimals` decimals, e.g. `[[-0.4472, 0.3095], [-0.4472, -0.6905]]`.
+pub fn matrix_inline(m: &crate::Mat, decimals: usize) -> String {
+    let rows: Vec<String> = (0..m.nrows())
+        .map(|i| {
+            let cells: Vec<String> = (0..m.ncols())
+                .map(|j| format!("{:.decimals$}", m[(i, j)]))
+                .collect();
+            format!("[{}]", cells.join(", "))
+        })
+        .collect();
+    format!("[{}]", rows.join(", "))
+}
+
 /// A method's name in figure legends and report prose.
 pub fn method_label(m: Method) -> &'static str {
     match m {
@@ -99,5 +112,10 @@ mod tests {
         assert_eq!(num(2.2204e-16), "2.2204e-16");
         assert_eq!(subscript(12), "₁₂");
         assert_eq!(superscript(-3), "⁻³");
+        let m = crate::Mat::from_row_slice(2, 2, &[-0.44721, 0.30949, -0.4472, -0.69051]);
+        assert_eq!(
+            matrix_inline(&m, 4),
+            "[[-0.4472, 0.3095], [-0.4472, -0.6905]]"
+        );
     }
 }
