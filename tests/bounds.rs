@@ -16,7 +16,6 @@ use advobs::metrics;
 use advobs::model::{DesignDefaults, Problem};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
 /// Relative slack for comparisons that involve a solver's tolerance.
@@ -24,16 +23,7 @@ const TOL: f64 = 1e-7;
 
 mod common;
 
-use common::load;
-
-fn randn(rng: &mut ChaCha8Rng, r: usize, c: usize) -> Mat {
-    Mat::from_fn(r, c, |_, _| StandardNormal.sample(rng))
-}
-
-fn spd(rng: &mut ChaCha8Rng, n: usize, shift: f64) -> Mat {
-    let l = randn(rng, n, n);
-    linalg::symmetrize(&(&l * l.transpose() / n as f64 + Mat::identity(n, n) * shift))
-}
+use common::{load, randn, spd};
 
 /// A random problem with `n` states (1..=8), up to 3 inputs and up to `n` sensors.
 fn random_problem(rng: &mut ChaCha8Rng) -> Option<(Problem, Lqr)> {

@@ -393,7 +393,8 @@ fn compare_on_admire_problem2_hides_the_pitch_rate() {
         let achieved = matrix(&r["observer"]["poles_achieved"]);
         let mut re: Vec<f64> = achieved.iter().map(|p| p[0]).collect();
         re.sort_by(f64::total_cmp);
-        for (g, w) in re.iter().zip([-15.0, -5.0, -2.0, -2.0, -1.0]) {
+        // The paper's observer poles (TeX line 680), ascending.
+        for (g, w) in re.iter().zip(advobs::paper::OBSERVER_POLES) {
             assert!((g - w).abs() < 1e-6, "achieved poles {achieved:?}");
         }
     }

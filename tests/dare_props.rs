@@ -7,13 +7,11 @@
 use advobs::Mat;
 use advobs::linalg::{DareSettings, LinalgError, closed_loop_eigenvalues, dare_with};
 use proptest::prelude::*;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 
-fn randn(rng: &mut rand_chacha::ChaCha8Rng, r: usize, c: usize) -> Mat {
-    Mat::from_fn(r, c, |_, _| {
-        rng.sample::<f64, _>(rand_distr::StandardNormal)
-    })
-}
+mod common;
+
+use common::randn;
 
 struct Sys {
     a: Mat,

@@ -15,11 +15,10 @@ use advobs::linalg::{
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::StandardNormal;
 
-fn randn(rng: &mut ChaCha8Rng, n: usize, m: usize) -> Mat {
-    Mat::from_fn(n, m, |_, _| rng.sample(StandardNormal))
-}
+mod common;
+
+use common::randn;
 
 /// Random SPD matrix `M M' / k + 0.1 I`.
 fn random_spd(rng: &mut ChaCha8Rng, n: usize) -> Mat {

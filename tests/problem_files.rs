@@ -2,10 +2,10 @@
 //! `Problem::to_toml_string`, and one test per validation rule (each triggers its own
 //! `ModelError` variant with a message naming the file and the key).
 
-use advobs::Mat;
 use advobs::model::{
     Controllability, DesignDefaults, MEMORY_ORIGIN, ModelError, Problem, SimulationDefaults,
 };
+use advobs::{Mat, paper};
 use std::path::Path;
 
 /// The paper's intuitive example (Section V-A) with every table given.
@@ -117,14 +117,15 @@ fn admire_example_loads_with_the_json_matrices() {
     c[(2, 4)] = 1.0;
     assert_eq!(p.c, c);
     assert_eq!(p.q, Mat::identity(5, 5));
-    assert_eq!(p.r, Mat::identity(7, 7) * 10.0);
+    // The paper's settings (Section V-B; `advobs::paper` gives each its TeX line).
+    assert_eq!(p.r, Mat::identity(7, 7) * paper::ADMIRE_R);
     assert_eq!(p.v, Mat::identity(5, 5));
-    assert_eq!(p.design.lambda, Some(1.0));
-    assert_eq!(p.design.epsilon, Some(1e-5));
-    assert_eq!(p.design.delta, Some(10.0));
+    assert_eq!(p.design.lambda, Some(paper::ADMIRE_LAMBDA));
+    assert_eq!(p.design.epsilon, Some(paper::ADMIRE_EPSILON));
+    assert_eq!(p.design.delta, Some(paper::ADMIRE_DELTA));
     assert_eq!(
-        p.simulation.observer_poles,
-        Some(vec![-15.0, -5.0, -2.0, -2.0, -1.0])
+        p.simulation.observer_poles.as_deref(),
+        Some(&paper::OBSERVER_POLES[..])
     );
     assert!(p.is_controllable());
 }

@@ -54,6 +54,18 @@ pub fn random_problem(n: usize, seed: u64) -> Problem {
     Problem::new(None, a, b, c, eye(n), eye(m), eye(n), Default::default()).expect("problem")
 }
 
+/// An `r x c` matrix of standard normal draws from `rng`, row-major order of `Mat::from_fn`
+/// (`rand_distr::StandardNormal`; used by `tests/bounds.rs`, `dare_props.rs`, `linalg_props.rs`).
+pub fn randn(rng: &mut ChaCha8Rng, r: usize, c: usize) -> Mat {
+    Mat::from_fn(r, c, |_, _| StandardNormal.sample(rng))
+}
+
+/// A random symmetric positive definite matrix `L L' / n + shift I`, `L = randn(n, n)`.
+pub fn spd(rng: &mut ChaCha8Rng, n: usize, shift: f64) -> Mat {
+    let l = randn(rng, n, n);
+    advobs::linalg::symmetrize(&(&l * l.transpose() / n as f64 + Mat::identity(n, n) * shift))
+}
+
 /// One of the paper's printed 2 x 2 matrices ([`paper::CLOSED_LOOP_STAR`], ...) as a [`Mat`].
 pub fn paper_matrix(m: &[[f64; 2]; 2]) -> Mat {
     Mat::from_fn(2, 2, |i, j| m[i][j])
