@@ -64,9 +64,9 @@ const ADMIRE_EXPECTED: [(&str, bool, &str); 14] = [
     (
         "fig4_alg1_magnifies_every_state",
         false,
-        "on the public model Algorithm 1's gain lowers the adversary's error in x3 (p, roll \
-         rate; 0.69x) while raising it elsewhere (x5 2.1x): its observer gain norm is smaller \
-         than K*'s (11.1 vs 12.4), so the noise is amplified less in that direction",
+        "on the public model Algorithm 1's gain lowers the adversary's error in x1 (0.96x) and \
+         x3 (p, roll rate; 0.69x) while raising it elsewhere (x5 2.1x): its observer gain norm \
+         is smaller than K*'s (11.1 vs 12.4), so the noise is amplified less in those directions",
     ),
     ("fig4_alg2_fourth_state", true, ""),
     ("fig4_alg2_costs_more", true, ""),
