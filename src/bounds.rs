@@ -71,21 +71,6 @@ pub enum BoundsError {
     /// A quantity the bounds need is degenerate (e.g. a singular matrix).
     #[error("{0}")]
     Degenerate(String),
-    /// This bound or certificate is not available for a discrete-time plant (yet).
-    #[error("{what} is not available for a discrete-time plant")]
-    NotInDiscreteTime {
-        /// What was asked for.
-        what: &'static str,
-    },
-}
-
-/// [`BoundsError::NotInDiscreteTime`] for a discrete `problem`.
-fn continuous_only(problem: &Problem, what: &'static str) -> Result<(), BoundsError> {
-    if problem.is_discrete() {
-        Err(BoundsError::NotInDiscreteTime { what })
-    } else {
-        Ok(())
-    }
 }
 
 /// `Z*`, `S*`, `U*` of Section III-A, with the largest relative residual of the three solves.
@@ -102,15 +87,25 @@ pub struct NominalLyapunov {
 }
 
 /// Solve the three Lyapunov equations at the start of Section III-A for `A* = A + B K*`:
-/// `A* Z* + Z* A*' + V = 0`, `A* S* + S* A*' + I = 0`, `A*' U* + U* A* + I = 0`.
+/// `A* Z* + Z* A*' + V = 0`, `A* S* + S* A*' + I = 0`, `A*' U* + U* A* + I = 0` (for a discrete
+/// plant their Stein twins `Z* = A* Z* A*' + V`, `S* = A* S* A*' + I`, `U* = A*' U* A* + I`).
 pub fn nominal_lyapunov(problem: &Problem, nominal: &Lqr) -> Result<NominalLyapunov, BoundsError> {
-    continuous_only(
-        problem,
-        "the Lyapunov solutions Z*, S*, U* of Section III-A",
-    )?;
     let n = problem.n();
     let m = metrics::closed_loop(&problem.a, &problem.b, &nominal.k);
     let eye = Mat::identity(n, n);
+    if problem.is_discrete() {
+        // Z* = M* Z* M*' + V, S* = M* S* M*' + I, U* = M*' U* M* + I (docs/discrete-time.md (c)).
+        let (fwd, adj) = linalg::SteinSolver::pair(&m)?;
+        let z = fwd.solve(&problem.v)?;
+        let s = fwd.solve(&eye)?;
+        let u = adj.solve(&eye)?;
+        return Ok(NominalLyapunov {
+            residual: z.residual.max(s.residual).max(u.residual),
+            z: linalg::symmetrize(&z.x),
+            s: linalg::symmetrize(&s.x),
+            u: linalg::symmetrize(&u.x),
+        });
+    }
     let z = linalg::lyap(&m, &problem.v)?;
     let s = linalg::lyap(&m, &eye)?;
     let u = linalg::lyap_adjoint(&m, &eye)?;
@@ -195,6 +190,48 @@ pub struct Bounds {
     pub lambda_star: f64,
     /// Largest relative residual of the Lyapunov solves behind the constants.
     pub lyapunov_residual: f64,
+    /// The time domain of the constants (for a discrete plant the `theorem2_alpha` and
+    /// `theorem2_beta` multiply `h(lambda)`, see [`DiscreteConstants`]).
+    pub time_domain: crate::model::TimeDomain,
+    /// The extra constants of the discrete-time bounds (absent in continuous time).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub discrete: Option<DiscreteConstants>,
+}
+
+/// The constants of the discrete-time Lemma 1d, Theorem 2d and Proposition 1d
+/// (`docs/discrete-time.md` (c)). With `M* = A + BK*`, `R^ = R + B'P*B` and `Z*`, `S*`, `U*`
+/// the Stein solutions of [`nominal_lyapunov`]:
+///
+/// - Lemma 1d: `||K - K*|| <= f(lambda) = min(f_s, f_p)`,
+///   `f_s = sqrt(lambda / (lambda_min(V) lambda_min(R^)))` (from (I2) and `S_K >= V`),
+///   `f_p = (a lambda + sqrt(a^2 lambda^2 + q lambda)) / q`, `a = ||Z* M*'|| ||V^-1|| ||B||`,
+///   `q = lambda_min(Z*) lambda_min(R^)` (the paper's argument, `R^` for `R`);
+/// - Theorem 2d, item 1: `J_1 >= tr(W^0 V) / (1 + 2 tr(Z*) ||M*|| ||B|| ||V^-1|| f)`;
+/// - Theorem 2d, item 2: with `h = ||B|| f (2 ||M*|| + ||B|| f)`, `a = theorem2_alpha h`
+///   (`theorem2_alpha = kappa(V) ||V|| ||U*|| tr(W_eps^0) T0`), `b = 1 - theorem2_beta h`
+///   (`theorem2_beta = tr(S*)`): `T <= T0 / (1 - a / b)` while `b > 0`, `a < b`;
+/// - Proposition 1d: `T <= tr((C'C + eps / (1 - s^2) I)^-1 V^-1)`,
+///   `s = max(0, sigma_min(M*) - ||B|| f)`, which never exceeds `tr((C'C + eps I)^-1 V^-1)`.
+#[derive(Debug, Clone, Serialize)]
+pub struct DiscreteConstants {
+    /// `lambda_min(R + B'P*B)`.
+    #[serde(rename = "min_eig_Rhat")]
+    pub min_eig_rhat: f64,
+    /// `lambda_min(V)`.
+    #[serde(rename = "min_eig_V")]
+    pub min_eig_v: f64,
+    /// `||Z* M*'||`.
+    #[serde(rename = "norm_Zstar_Mstar_t")]
+    pub norm_zstar_mstar_t: f64,
+    /// `sigma_min(M*)`.
+    #[serde(rename = "sigma_min_closed_loop_star")]
+    pub sigma_min_closed_loop_star: f64,
+    /// `C'C` (for Proposition 1d).
+    #[serde(skip)]
+    pub ctc: Mat,
+    /// `V^-1` (for Proposition 1d).
+    #[serde(skip)]
+    pub vinv: Mat,
 }
 
 /// The bounds at one `lambda` (the JSON of `advobs bounds`).
@@ -222,7 +259,6 @@ impl Bounds {
     /// Compute the `lambda`-independent constants for `problem`, its LQR design `nominal` and
     /// Problem 2's `epsilon` (Section III-A: `Z*`, `S*`, `U*`, `W^0`, `W_eps^0` and the norms).
     pub fn new(problem: &Problem, nominal: &Lqr, epsilon: f64) -> Result<Bounds, BoundsError> {
-        continuous_only(problem, "the bounds of Section III")?;
         if !(epsilon.is_finite() && epsilon > 0.0) {
             return Err(BoundsError::BadParameter {
                 name: "epsilon",
@@ -231,9 +267,18 @@ impl Bounds {
         }
         let nl = nominal_lyapunov(problem, nominal)?;
         let mstar = metrics::closed_loop(&problem.a, &problem.b, &nominal.k);
-        let w0 = metrics::gramian(&mstar, &problem.c)?;
-        let we0 = metrics::regularized_gramian(&mstar, &problem.c, epsilon)?;
-        let we0x = linalg::symmetrize(&we0.x);
+        let discrete = problem.is_discrete();
+        let (w0, we0) = if discrete {
+            let w0 = metrics::discrete_gramian(&mstar, &problem.c)?;
+            let we0 = metrics::discrete_regularized_gramian(&mstar, &problem.c, epsilon)?;
+            ((w0.x, w0.residual), (we0.x, we0.residual))
+        } else {
+            let w0 = metrics::gramian(&mstar, &problem.c)?;
+            let we0 = metrics::regularized_gramian(&mstar, &problem.c, epsilon)?;
+            ((w0.x, w0.residual), (we0.x, we0.residual))
+        };
+        let (w0, w0_res) = (linalg::symmetrize(&w0.0), w0.1);
+        let (we0x, we0_res) = (linalg::symmetrize(&we0.0), we0.1);
         let v = &problem.v;
         let vinv = linalg::psd::spd_inverse(v)
             .ok_or_else(|| BoundsError::Degenerate("V is singular".into()))?;
@@ -249,16 +294,44 @@ impl Bounds {
         let trace_weps0_inv = we0inv.trace();
         let t0 = (&we0inv * &vinv).trace();
         let kappa_v = norm_v * norm_vinv;
-        let common = 2.0 * kappa_v * norm_v * norm_b * norm_ustar * trace_weps0;
+        // Continuous: a = alpha f, b = 1 - beta f; discrete: a = alpha h, b = 1 - beta h.
+        let common = if discrete {
+            kappa_v * norm_v * norm_ustar * trace_weps0
+        } else {
+            2.0 * kappa_v * norm_v * norm_b * norm_ustar * trace_weps0
+        };
         let theorem2_alpha = common * t0;
         let theorem2_alpha_statement = common * trace_weps0_inv;
-        let theorem2_beta = 2.0 * trace_sstar * norm_b;
+        let theorem2_beta = if discrete {
+            trace_sstar
+        } else {
+            2.0 * trace_sstar * norm_b
+        };
         let min_eig_zstar = linalg::min_sym_eigenvalue(&nl.z);
         let min_eig_r = linalg::min_sym_eigenvalue(&problem.r);
-        if !(min_eig_zstar > 0.0 && min_eig_r > 0.0) {
+        let discrete_constants = if discrete {
+            let r_hat = metrics::discrete_r_hat(problem, &nominal.p);
+            let min_eig_rhat = linalg::min_sym_eigenvalue(&r_hat);
+            let svd = mstar.clone().svd(false, false);
+            Some(DiscreteConstants {
+                min_eig_rhat,
+                min_eig_v: linalg::min_sym_eigenvalue(v),
+                norm_zstar_mstar_t: linalg::spectral_norm(&(&nl.z * mstar.transpose())),
+                sigma_min_closed_loop_star: svd.singular_values.min(),
+                ctc: problem.c.transpose() * &problem.c,
+                vinv: vinv.clone(),
+            })
+        } else {
+            None
+        };
+        let min_eig_weight = discrete_constants
+            .as_ref()
+            .map_or(min_eig_r, |d| d.min_eig_rhat);
+        if !(min_eig_zstar > 0.0 && min_eig_weight > 0.0) {
             return Err(BoundsError::Degenerate(format!(
-                "Lemma 1 needs lambda_min(Z*) > 0 and lambda_min(R) > 0, got {min_eig_zstar:e} \
-                 and {min_eig_r:e}"
+                "Lemma 1 needs lambda_min(Z*) > 0 and lambda_min({}) > 0, got {min_eig_zstar:e} \
+                 and {min_eig_weight:e}",
+                if discrete { "R + B'P*B" } else { "R" }
             )));
         }
         let mut b = Bounds {
@@ -277,29 +350,66 @@ impl Bounds {
             norm_closed_loop_star: linalg::spectral_norm(&mstar),
             trace_weps0,
             trace_weps0_inv,
-            j1_0: (&w0.x * v).trace(),
+            j1_0: (&w0 * v).trace(),
             t0,
-            trace_w0inv_vinv: metrics::trace_inverse(&w0.x, v),
+            trace_w0inv_vinv: metrics::trace_inverse(&w0, v),
             theorem2_alpha,
             theorem2_alpha_statement,
             theorem2_beta,
             f_star: 0.0,
             lambda_star: 0.0,
-            lyapunov_residual: nl.residual.max(w0.residual).max(we0.residual),
+            lyapunov_residual: nl.residual.max(w0_res).max(we0_res),
+            time_domain: problem.time_domain,
+            discrete: discrete_constants,
         };
         b.f_star = theorem2_f_star(theorem2_alpha, theorem2_beta);
+        if b.discrete.is_some() {
+            // f_star above is the threshold on h = ||B|| f (2 ||M*|| + ||B|| f): solve for f.
+            let (nb, nm) = (b.norm_b, b.norm_closed_loop_star);
+            let h_star = b.f_star;
+            b.f_star = if nb > 0.0 {
+                h_star / (nm + (nm * nm + h_star).sqrt()) / nb
+            } else {
+                f64::INFINITY
+            };
+        }
         b.lambda_star = b.lambda_of_f(b.f_star);
         Ok(b)
     }
 
     /// Lemma 1's `c = ||Z*|| ||V^-1|| ||B||` (the linear coefficient of its quadratic).
     fn lemma1_c(&self) -> f64 {
-        self.norm_zstar * self.norm_vinv * self.norm_b
+        match &self.discrete {
+            Some(d) => d.norm_zstar_mstar_t * self.norm_vinv * self.norm_b,
+            None => self.norm_zstar * self.norm_vinv * self.norm_b,
+        }
     }
 
     /// Lemma 1's `q = lambda_min(Z*) lambda_min(R)` (the quadratic coefficient).
     fn lemma1_q(&self) -> f64 {
-        self.min_eig_zstar * self.min_eig_r
+        match &self.discrete {
+            Some(d) => self.min_eig_zstar * d.min_eig_rhat,
+            None => self.min_eig_zstar * self.min_eig_r,
+        }
+    }
+
+    /// Discrete Lemma 1d's `f_s = sqrt(lambda / (lambda_min(V) lambda_min(R^)))` (`None` in
+    /// continuous time).
+    fn lemma1_f_s(&self, lambda: f64) -> Option<f64> {
+        self.discrete
+            .as_ref()
+            .map(|d| (lambda / (d.min_eig_v * d.min_eig_rhat)).sqrt())
+    }
+
+    /// `h(lambda) = ||B|| f (2 ||M*|| + ||B|| f)` of Theorem 2d (discrete); `2 ||B|| f` in
+    /// continuous time (the quantity `theorem2_alpha` and `theorem2_beta` multiply, up to the
+    /// factor 2 kept in them there).
+    fn theorem2_h(&self, lambda: f64) -> f64 {
+        let f = self.f(lambda);
+        match &self.discrete {
+            Some(_) => self.norm_b * f * (2.0 * self.norm_closed_loop_star + self.norm_b * f),
+            None => f,
+        }
     }
 
     /// Lemma 1: `||K - K*|| <= f(lambda)` with
@@ -315,7 +425,11 @@ impl Bounds {
         }
         let (c, q) = (self.lemma1_c(), self.lemma1_q());
         let cl = c * lambda;
-        (cl + (cl * cl + q * lambda).sqrt()) / q
+        let f_p = (cl + (cl * cl + q * lambda).sqrt()) / q;
+        match self.lemma1_f_s(lambda) {
+            Some(f_s) => f_s.min(f_p),
+            None => f_p,
+        }
     }
 
     /// The inverse of Lemma 1's `f` in closed form: `f(lambda) = x` for
@@ -328,7 +442,12 @@ impl Bounds {
             return f64::INFINITY;
         }
         let (c, q) = (self.lemma1_c(), self.lemma1_q());
-        q * x * x / (1.0 + 2.0 * c * x)
+        let lambda_p = q * x * x / (1.0 + 2.0 * c * x);
+        match &self.discrete {
+            // f = min(f_s, f_p) >= x exactly when lambda is at least both inverses.
+            Some(d) => lambda_p.max(x * x * d.min_eig_v * d.min_eig_rhat),
+            None => lambda_p,
+        }
     }
 
     /// The inverse of `f` by bisection on the monotone `f` (a second method for
@@ -363,8 +482,15 @@ impl Bounds {
     }
 
     /// Theorem 2, item 1 (eq. trade1): `J_1(lambda) >= J_1(0) / (1 + 2 tr(Z*) f(lambda) ||V^-1|| ||B||)`.
+    /// Discrete (Theorem 2d, item 1): `J_1 >= J_1(0) / (1 + 2 tr(Z*) ||M*|| ||B|| ||V^-1|| f)`.
     pub fn trace_lower_bound(&self, lambda: f64) -> f64 {
-        self.j1_0 / (1.0 + 2.0 * self.trace_zstar * self.f(lambda) * self.norm_vinv * self.norm_b)
+        let mstar = if self.discrete.is_some() {
+            self.norm_closed_loop_star
+        } else {
+            1.0
+        };
+        self.j1_0
+            / (1.0 + 2.0 * self.trace_zstar * mstar * self.f(lambda) * self.norm_vinv * self.norm_b)
     }
 
     /// Theorem 2, item 2 (eqs. th1end1, th1end2) written for `T = tr(W_eps^-1 V^-1) = -J_2`:
@@ -381,14 +507,24 @@ impl Bounds {
     }
 
     /// `(a(lambda), b(lambda))` of Theorem 2, item 2.
+    /// Discrete (Theorem 2d): `a = theorem2_alpha h`, `b = 1 - theorem2_beta h`,
+    /// `h = ||B|| f (2 ||M*|| + ||B|| f)` ([`DiscreteConstants`]).
     pub fn theorem2_ab(&self, lambda: f64) -> (f64, f64) {
-        let f = self.f(lambda);
-        (self.theorem2_alpha * f, 1.0 - self.theorem2_beta * f)
+        let h = self.theorem2_h(lambda);
+        (self.theorem2_alpha * h, 1.0 - self.theorem2_beta * h)
     }
 
     /// Proposition 1 written for `T`: `T(lambda) <= 2 tr(V^-1) (||A + B K*|| + ||B|| f(lambda)) / epsilon`
     /// (i.e. `J_2(lambda) >= -` that), for all `lambda >= 0`.
+    /// Discrete (Proposition 1d): `T <= tr((C'C + eps / (1 - s^2) I)^-1 V^-1)` with
+    /// `s = max(0, sigma_min(M*) - ||B|| f)` ([`DiscreteConstants`]).
     pub fn proposition1_bound(&self, lambda: f64) -> f64 {
+        if let Some(d) = &self.discrete {
+            let s = (d.sigma_min_closed_loop_star - self.norm_b * self.f(lambda)).max(0.0);
+            let n = d.ctc.nrows();
+            let g = &d.ctc + Mat::identity(n, n) * (self.epsilon / (1.0 - s * s));
+            return linalg::psd::spd_inverse(&g).map_or(f64::INFINITY, |gi| (gi * &d.vinv).trace());
+        }
         2.0 * self.trace_vinv * (self.norm_closed_loop_star + self.norm_b * self.f(lambda))
             / self.epsilon
     }
@@ -573,8 +709,11 @@ pub struct Certificate {
     pub tolerance: f64,
     /// `tr((P - P*) V)` of the gain.
     pub lq_excess: f64,
-    /// Largest real part of the eigenvalues of `A + BK` (negative).
+    /// Largest real part of the eigenvalues of `A + BK` (negative in continuous time).
     pub max_real_closed_loop_eigenvalue: f64,
+    /// Discrete time: the spectral radius of `A + BK` (below 1).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spectral_radius: Option<f64>,
     /// The superset's metrics.
     pub superset: SensorSetMetrics,
     /// Every subset, checked.
@@ -652,17 +791,25 @@ fn sensor_metrics(
     v: &Mat,
     epsilon: f64,
     rows: Vec<usize>,
+    discrete: bool,
 ) -> Result<SensorSetMetrics, BoundsError> {
-    let w = metrics::gramian(m, c)?;
-    let we = metrics::regularized_gramian(m, c, epsilon)?;
-    let wx = linalg::symmetrize(&w.x);
-    let wex = linalg::symmetrize(&we.x);
+    let ((wx, wr), (wex, wer)) = if discrete {
+        let w = metrics::discrete_gramian(m, c)?;
+        let we = metrics::discrete_regularized_gramian(m, c, epsilon)?;
+        ((w.x, w.residual), (we.x, we.residual))
+    } else {
+        let w = metrics::gramian(m, c)?;
+        let we = metrics::regularized_gramian(m, c, epsilon)?;
+        ((w.x, w.residual), (we.x, we.residual))
+    };
+    let wx = linalg::symmetrize(&wx);
+    let wex = linalg::symmetrize(&wex);
     Ok(SensorSetMetrics {
         rows,
         trace_wv: (&wx * v).trace(),
         trace_winv_vinv: metrics::trace_inverse(&wx, v),
         trace_weps_inv_vinv: metrics::trace_inverse(&wex, v),
-        lyapunov_residual: w.residual.max(we.residual),
+        lyapunov_residual: wr.max(wer),
     })
 }
 
@@ -687,22 +834,38 @@ pub fn certify(
     epsilon: f64,
     tolerance: f64,
 ) -> Result<Certificate, BoundsError> {
-    continuous_only(problem, "the Proposition 3 certificate")?;
     if !(epsilon.is_finite() && epsilon > 0.0) {
         return Err(BoundsError::BadParameter {
             name: "epsilon",
             value: epsilon,
         });
     }
-    let (m, max_real) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+    // Proposition 3 carries over to discrete time unchanged (docs/discrete-time.md (c)): the
+    // Stein solution map of a Schur-stable M is positive, as the Lyapunov one of a Hurwitz M.
+    let discrete = problem.is_discrete();
+    let (m, max_real, spectral_radius) = if discrete {
+        let (m, rho) = metrics::schur_stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+        let max_real = linalg::max_real_eigenvalue(&m);
+        (m, max_real, Some(rho))
+    } else {
+        let (m, max_real) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+        (m, max_real, None)
+    };
     let lq_excess = lq_excess(problem, nominal, k)?;
     let v = &problem.v;
     let all: Vec<usize> = (1..=problem.p()).collect();
-    let superset = sensor_metrics(&m, &problem.c, v, epsilon, all)?;
+    let superset = sensor_metrics(&m, &problem.c, v, epsilon, all, discrete)?;
     let mut checks = Vec::with_capacity(subsets.len());
     for rows in subsets {
         let sub = problem.with_sensors(rows)?;
-        let sm = sensor_metrics(&m, &sub.c, v, epsilon, rows.iter().map(|r| r + 1).collect())?;
+        let sm = sensor_metrics(
+            &m,
+            &sub.c,
+            v,
+            epsilon,
+            rows.iter().map(|r| r + 1).collect(),
+            discrete,
+        )?;
         let scale = superset.trace_wv.abs().max(f64::MIN_POSITIVE);
         let trace_holds = sm.trace_wv <= superset.trace_wv + tolerance * scale;
         let trace_inverse_holds =
@@ -727,6 +890,7 @@ pub fn certify(
         tolerance,
         lq_excess,
         max_real_closed_loop_eigenvalue: max_real,
+        spectral_radius,
         superset,
         subsets: checks,
         holds,

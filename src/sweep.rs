@@ -506,6 +506,9 @@ pub fn sweep(
         ..spec.design.clone()
     }
     .validate()?;
+    for objective in spec.objective.objectives() {
+        design::check_available(problem, spec.method_for(objective))?;
+    }
     let nominal = crate::lqr::lqr_for(problem)?;
     let bounds = Bounds::new(problem, &nominal, spec.design.epsilon)?;
     let start = Instant::now();

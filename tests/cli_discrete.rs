@@ -276,3 +276,43 @@ fn design_on_a_discrete_file_states_the_time_domain_in_text_and_json() {
         assert!(v["evidence"]["spectral_radius"].as_f64().unwrap() < 1.0);
     }
 }
+
+#[test]
+fn bounds_certify_and_sweep_accept_a_discrete_problem() {
+    let d = fixture("valid.toml").to_string_lossy().into_owned();
+    let out = run(&["bounds", &d, "--lambda", "0.1"]);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{stdout}");
+    assert!(stdout.contains("(discrete time, dt = 0.05)"), "{stdout}");
+    assert!(stdout.contains("lambda_min(R + B'P*B)"), "{stdout}");
+    let dir = tempfile::tempdir().unwrap();
+    let gain = dir.path().join("k.json");
+    std::fs::write(&gain, r#"{"K": [[-0.4, -0.7]]}"#).unwrap();
+    let out = run(&["certify", &d, "--gain", &gain.to_string_lossy(), "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["spectral_radius"].as_f64().unwrap() < 1.0, "{v}");
+    let o = dir.path().join("sweep").to_string_lossy().into_owned();
+    // Problem 2 is not available in discrete time: the default sweep (both problems) is refused
+    // before any point is solved; Problem 1 alone runs.
+    exit2(
+        &["sweep", &d, "--out", &o, "--points", "3"],
+        &["not available for a discrete-time plant"],
+    );
+    let out = run(&[
+        "sweep",
+        &d,
+        "--out",
+        &o,
+        "--points",
+        "3",
+        "--objective",
+        "trace",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}

@@ -53,9 +53,10 @@ pub fn report_text(r: &BoundsReport) -> String {
     let a = &r.at;
     let mut out = String::new();
     out.push_str(&format!(
-        "Trade-off limits (Section III) at lambda = {}, epsilon = {}:\n",
+        "Trade-off limits (Section III) at lambda = {}, epsilon = {} ({}):\n",
         table::num(a.lambda),
-        table::num(c.epsilon)
+        table::num(c.epsilon),
+        c.time_domain.describe()
     ));
     out.push_str(&table::key_values(&[
         ("Lemma 1: f(lambda) >= ||K - K*||", table::num(a.f)),
@@ -118,7 +119,11 @@ pub fn report_text(r: &BoundsReport) -> String {
             ),
         ),
         (
-            "alpha (a = alpha f), beta (b = 1 - beta f)",
+            if c.discrete.is_some() {
+                "alpha (a = alpha h), beta (b = 1 - beta h)"
+            } else {
+                "alpha (a = alpha f), beta (b = 1 - beta f)"
+            },
             format!(
                 "{}, {}",
                 table::num(c.theorem2_alpha),
@@ -128,6 +133,22 @@ pub fn report_text(r: &BoundsReport) -> String {
         ("Lyapunov residual", format!("{:.2e}", c.lyapunov_residual)),
         ("Riccati residual", format!("{:.2e}", r.riccati_residual)),
     ]));
+    if let Some(d) = &c.discrete {
+        out.push_str(&format!(
+            "Discrete-time constants ({}; Lemma 1d, Theorem 2d, Proposition 1d of \
+             docs/discrete-time.md, h = ||B|| f (2 ||A + BK*|| + ||B|| f)):\n",
+            c.time_domain.describe()
+        ));
+        out.push_str(&table::key_values(&[
+            ("lambda_min(R + B'P*B)", table::num(d.min_eig_rhat)),
+            ("lambda_min(V)", table::num(d.min_eig_v)),
+            ("||Z* (A + BK*)'||", table::num(d.norm_zstar_mstar_t)),
+            (
+                "sigma_min(A + BK*)",
+                table::num(d.sigma_min_closed_loop_star),
+            ),
+        ]));
+    }
     out
 }
 

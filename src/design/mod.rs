@@ -19,7 +19,7 @@ pub mod trace_inverse_ccp;
 pub use gradient as trace_inverse_gradient;
 pub mod trace_sdp;
 
-pub use spec::{DesignSpec, Hooks, solve, solve_with};
+pub use spec::{DesignSpec, Hooks, check_available, solve, solve_with};
 
 use crate::metrics::{AnalysisError, GainMetrics};
 use crate::verdict::{Reason, Verdict};

@@ -261,6 +261,19 @@ pub fn solve_with(
     }
 }
 
+/// Whether `method` can solve `problem` in its time domain: every method in continuous time;
+/// the dual search and the SDP (Problem 1) for a discrete plant
+/// ([`DesignError::NotInDiscreteTime`] otherwise, an input error).
+pub fn check_available(problem: &Problem, method: Method) -> Result<(), DesignError> {
+    match (problem.is_discrete(), method) {
+        (false, _) | (true, Method::Dual | Method::Sdp) => Ok(()),
+        (true, method) => Err(DesignError::NotInDiscreteTime {
+            method,
+            available: "--objective trace (Problem 1, methods dual and sdp)",
+        }),
+    }
+}
+
 /// A problem with a cross weight `N`: solve the equivalent problem without it
 /// ([`Problem::without_cross_term`]: plant `A - BF`, state weight `Q - N F`, gain `K' = K + F`,
 /// `F = R^-1 N'`) and map the gain back, `K = K' - F`. Every metric of `K` on `problem` equals
