@@ -335,3 +335,64 @@ fn problem1_dual_and_sdp_agree_on_20_random_systems_and_beat_1000_random_gains()
     // `design::discrete`), most an active one.
     assert!(inactive <= 10, "{inactive} inactive");
 }
+
+/// `log10(e1 / e2) / log10(h1 / h2)`: the measured order of `e(h)`.
+fn order(e1: f64, e2: f64, h1: f64, h2: f64) -> f64 {
+    (e1 / e2).log10() / (h1 / h2).log10()
+}
+
+#[test]
+fn c2d_problem_approaches_the_continuous_one_at_the_derived_rates() {
+    // docs/discrete-time.md (e): K_d = K* (I + (h/2) M*) + O(h^2), P_d = P* + O(h^2),
+    // h J1_d(lambda) = J1(lambda) + (h/2) tr(C V C') + O(h^2), at h = 1e-1, 1e-2, 1e-3.
+    let hs = [1e-1, 1e-2, 1e-3];
+    for (file, lambda) in [("intuitive.toml", 0.1), ("admire.toml", 1.0)] {
+        let p = example(file);
+        let l = lqr_for(&p).unwrap();
+        let mstar = &p.a + &p.b * &l.k;
+        let j1 = design::solve(&p, &spec(lambda, Method::Dual)).unwrap();
+        assert!(j1.verdict().is_certified());
+        let j1 = j1.metrics.trace_wv;
+        let first_sample = (&p.c * &p.v * p.c.transpose()).trace();
+        let (mut k_raw, mut k_rem, mut p_raw, mut j_raw, mut j_rem) =
+            (vec![], vec![], vec![], vec![], vec![]);
+        for h in hs {
+            let d = p.c2d(h).unwrap();
+            let ld = lqr_for(&d).unwrap();
+            let kn = l.k.norm();
+            k_raw.push((&ld.k - &l.k).norm() / kn);
+            k_rem.push((&ld.k - &l.k - &l.k * &mstar * (h / 2.0)).norm() / kn);
+            p_raw.push((&ld.p - &l.p).norm() / l.p.norm());
+            let rd = design::solve(&d, &spec(lambda, Method::Dual)).unwrap();
+            assert!(
+                rd.verdict().is_certified(),
+                "{file} h = {h}: {:?}",
+                rd.notes
+            );
+            let hj = h * rd.metrics.trace_wv;
+            j_raw.push((hj - j1).abs() / j1);
+            j_rem.push((hj - j1 - 0.5 * h * first_sample).abs() / j1);
+        }
+        for i in 0..2 {
+            let (h1, h2) = (hs[i], hs[i + 1]);
+            let what = format!("{file} h = {h1} -> {h2}");
+            let k1 = order(k_raw[i], k_raw[i + 1], h1, h2);
+            let k2 = order(k_rem[i], k_rem[i + 1], h1, h2);
+            let j1o = order(j_raw[i], j_raw[i + 1], h1, h2);
+            let j2o = order(j_rem[i], j_rem[i + 1], h1, h2);
+            assert!((0.9..1.1).contains(&k1), "{what}: K_d - K* order {k1}");
+            assert!(
+                (1.8..2.2).contains(&k2),
+                "{what}: K_d - K*(I + hM*/2) order {k2}"
+            );
+            assert!((0.9..1.1).contains(&j1o), "{what}: Problem 1 order {j1o}");
+            assert!(
+                (1.8..2.2).contains(&j2o),
+                "{what}: Problem 1 remainder order {j2o}"
+            );
+        }
+        // P_d - P* = O(h^2) (its h^4 remainder hits rounding at h = 1e-3: first decade only).
+        let po = order(p_raw[0], p_raw[1], hs[0], hs[1]);
+        assert!((1.9..2.1).contains(&po), "{file}: P_d - P* order {po}");
+    }
+}
