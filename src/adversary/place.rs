@@ -32,6 +32,7 @@
 //! [`ackermann`] is the closed-form single-input formula, kept as an independent cross-check.
 
 use crate::Mat;
+use crate::linalg::closed_loop_eigenvalues;
 use nalgebra::{Complex, ComplexField, DMatrix, DVector};
 
 type C64 = Complex<f64>;
@@ -457,74 +458,6 @@ fn singular_values(m: &Mat) -> Option<DVector<f64>> {
         .map(|s| s.singular_values)
 }
 
-/// Eigenvalues `(re, im)` of a real matrix, sorted by real then imaginary part.
-///
-/// nalgebra's real Schur iteration has no exceptional shifts and can cycle forever on some
-/// matrices with repeated eigenvalues (e.g. a closed loop with a triple pole), so the number of
-/// QR steps is bounded and on failure the transpose and two orthogonally similar matrices (same
-/// spectrum) are tried, then the same with a looser deflation threshold, and finally faer's
-/// eigenvalue solver.
-pub(crate) fn eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
-    let n = m.nrows();
-    if n == 0 {
-        return Some(Vec::new());
-    }
-    if !m.iter().all(|v| v.is_finite()) {
-        return None;
-    }
-    // Entries far from 1 overflow inside the QR iteration (the discriminant of a 2 x 2 block at
-    // ~1e165 gives NaN imaginary parts; fuzz regression `place_huge_closed_loop_nan_poles`):
-    // work on m / s, whose eigenvalues are those of m divided by s.
-    let amax = m.amax();
-    let s = if amax > 1e150 || (amax > 0.0 && amax < 1e-150) {
-        amax
-    } else {
-        1.0
-    };
-    let scaled = m / s;
-    let m = &scaled;
-    let finish = |mut out: Vec<(f64, f64)>| {
-        for z in &mut out {
-            *z = (z.0 * s, z.1 * s);
-        }
-        out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-        out.iter()
-            .all(|z| z.0.is_finite() && z.1.is_finite())
-            .then_some(out)
-    };
-    let limit = 100 * n + 1000;
-    let householder = |v: DVector<f64>| {
-        let v = v.normalize();
-        Mat::identity(n, n) - &v * v.transpose() * 2.0
-    };
-    let h1 = householder(DVector::from_fn(n, |i, _| (i + 1) as f64));
-    let h2 = householder(DVector::from_fn(
-        n,
-        |i, _| if i % 2 == 0 { 1.0 } else { -0.5 },
-    ));
-    let candidates = [m.clone(), m.transpose(), &h1 * m * &h1, &h2 * m * &h2];
-    // A slightly larger deflation threshold (still a backward error of ~1e-14) helps too.
-    for eps in [1.0, 16.0, 256.0].map(|k| k * f64::EPSILON) {
-        for c in &candidates {
-            let Some(schur) = c.clone().try_schur(eps, limit) else {
-                continue;
-            };
-            let out: Vec<(f64, f64)> = schur
-                .complex_eigenvalues()
-                .iter()
-                .map(|z| (z.re, z.im))
-                .collect();
-            if let Some(out) = finish(out) {
-                return Some(out);
-            }
-        }
-    }
-    // Last resort: faer's QR algorithm (LAPACK-style, with exceptional shifts).
-    let fm = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
-    let ev = fm.eigenvalues().ok()?;
-    finish(ev.iter().map(|z| (z.re, z.im)).collect())
-}
-
 /// Min-norm solver and null space of a full-row-rank `(n - r) x n` matrix `N` (generic over
 /// real and complex entries), via the SVD of `N` padded with `r` zero rows.
 struct NullSolver<T: ComplexField<RealField = f64>> {
@@ -764,7 +697,7 @@ fn place_impl(
     let gain = b.transpose() * &u_r * s_inv2 * u_r.transpose() * (a - &mcl);
 
     let closed = a - b * &gain;
-    let achieved_poles = eigenvalues(&closed).ok_or(PlaceError::NotConverged {
+    let achieved_poles = closed_loop_eigenvalues(&closed).ok_or(PlaceError::NotConverged {
         what: "eigenvalues of the closed loop",
     })?;
     let requested: Vec<(f64, f64)> = poles.to_vec();

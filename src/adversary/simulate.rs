@@ -292,9 +292,7 @@ pub fn simulate_with_noise(
     let lc = l * scenario.c;
     let m_obs = &m_cl - &lc;
     for (mat, what) in [(&m_cl, "A + BK"), (&m_obs, "A + BK - LC")] {
-        let max_real = super::place::eigenvalues(mat).map_or(f64::INFINITY, |ev| {
-            ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
-        });
+        let max_real = crate::linalg::max_real_eigenvalue(mat);
         if max_real.is_nan() || max_real >= 0.0 {
             return Err(SimulationError::NotHurwitz { what, max_real });
         }

@@ -1,6 +1,6 @@
 //! Eigenvalue summaries: symmetric spectra and closed-loop (general) spectra.
 
-use crate::Mat;
+use crate::{Mat, Vector};
 use nalgebra::Complex;
 
 /// Order above which eigenvalues are computed by `faer` (blocked Hessenberg/tridiagonal reduction
@@ -9,10 +9,11 @@ use nalgebra::Complex;
 const FAER_EIG_MIN_N: usize = 64;
 
 /// Iteration cap of nalgebra's QR iterations, per unit of the order (`max_niter = CAP * n`,
-/// at least `CAP * 10`). nalgebra's own `schur()`, `complex_eigenvalues()` and
-/// `symmetric_eigenvalues()` pass `max_niter = 0`, "no limit": its Schur iteration has no
-/// exceptional shifts and cycles for ever on e.g. the 3 x 3 nilpotent lower shift or a 10-cycle
-/// permutation matrix (`tests/hardening.rs`, `eigenvalues_of_matrices_that_stall_qr`).
+/// at least `CAP * 10`; `CAP * n + 1000` for the general eigenvalues). nalgebra's own `schur()`,
+/// `complex_eigenvalues()` and `symmetric_eigenvalues()` pass `max_niter = 0`, "no limit": its
+/// Schur iteration has no exceptional shifts and cycles for ever on e.g. the 3 x 3 nilpotent
+/// lower shift or a 10-cycle permutation matrix (`tests/hardening.rs`,
+/// `eigenvalues_of_matrices_that_stall_qr`).
 const QR_CAP_PER_N: usize = 100;
 
 /// Eigenvalues of the symmetric part of `m`, in descending order.
@@ -54,12 +55,21 @@ pub fn sym_eigenvalues(m: &Mat) -> Vec<f64> {
     ev
 }
 
-/// Eigenvalues of a general square matrix as `(re, im)`, sorted by real part, then imaginary part.
+/// Eigenvalues of a general square matrix as `(re, im)`, sorted by real part, then imaginary part:
+/// the crate's one general eigenvalue routine (closed loops, PBH tests, pole placement).
 ///
-/// Small matrices use nalgebra's real Schur decomposition with a capped number of QR steps; when
-/// that stalls (it has no exceptional shifts: the 3 x 3 nilpotent lower shift never converges),
-/// faer's QR algorithm (LAPACK-style, with exceptional shifts and its own cap) is the fallback;
-/// large ones go the other way round. Returns `None` only if both fail, or for NaN/inf entries.
+/// Small matrices (order below 64) use nalgebra's real Schur decomposition with a capped number
+/// of QR steps. Its iteration has no exceptional shifts and can cycle for ever on some matrices
+/// with repeated eigenvalues (the 3 x 3 nilpotent lower shift, a closed loop with a triple
+/// pole), so on failure the transpose and two orthogonally similar matrices (same spectrum) are
+/// tried, then the same with a looser deflation threshold, and finally faer's QR algorithm
+/// (LAPACK-style, with exceptional shifts and its own cap). Large matrices go to faer first and
+/// to nalgebra only if faer fails. Entries far from 1 in magnitude
+/// (beyond `1e+-150`) would overflow inside the QR iteration (the discriminant of a 2 x 2 block
+/// at ~1e165 gives NaN imaginary parts; fuzz regression `place_huge_closed_loop_nan_poles`):
+/// the eigenvalues are computed for `m / max|m_ij|` and scaled back.
+///
+/// Returns `None` only if every method fails, or for NaN/inf entries.
 pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     if m.is_empty() {
         return Some(Vec::new());
@@ -82,16 +92,10 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
         scaled = m / s;
         &scaled
     };
-    let nalgebra = |m: &Mat| {
-        let cap = QR_CAP_PER_N * m.nrows().max(10);
-        let schur = m.clone().try_schur(f64::EPSILON, cap)?;
-        let ev = schur.complex_eigenvalues();
-        Some(ev.iter().map(|c: &Complex<f64>| (c.re, c.im)).collect())
-    };
     let mut out: Vec<(f64, f64)> = if m.nrows() >= FAER_EIG_MIN_N {
-        faer_eigenvalues(m).or_else(|| nalgebra(m))?
+        faer_eigenvalues(m).or_else(|| nalgebra_eigenvalues(m))?
     } else {
-        nalgebra(m).or_else(|| faer_eigenvalues(m))?
+        nalgebra_eigenvalues(m).or_else(|| faer_eigenvalues(m))?
     };
     if s != 1.0 {
         for e in &mut out {
@@ -103,6 +107,43 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     }
     out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     Some(out)
+}
+
+/// Eigenvalues by nalgebra's real Schur decomposition, capped at `100 n + 1000` QR steps, tried
+/// on `m`, `m'`, `H1 m H1` and `H2 m H2` (`H1`, `H2` Householder reflections: orthogonally
+/// similar, so the same spectrum) with the deflation threshold `eps`, then `16 eps` and
+/// `256 eps` (still a backward error of ~1e-14); the first finite result wins. Unsorted.
+fn nalgebra_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
+    let n = m.nrows();
+    let limit = QR_CAP_PER_N * n + 1000;
+    // Built on demand: the first candidate almost always converges.
+    let candidate = |k: usize| -> Mat {
+        let v = match k {
+            0 => return m.clone(),
+            1 => return m.transpose(),
+            2 => Vector::from_fn(n, |i, _| (i + 1) as f64),
+            _ => Vector::from_fn(n, |i, _| if i % 2 == 0 { 1.0 } else { -0.5 }),
+        };
+        let v = v.normalize();
+        let h = Mat::identity(n, n) - &v * v.transpose() * 2.0;
+        &h * m * &h
+    };
+    for eps in [1.0, 16.0, 256.0].map(|k| k * f64::EPSILON) {
+        for k in 0..4 {
+            let Some(schur) = candidate(k).try_schur(eps, limit) else {
+                continue;
+            };
+            let out: Vec<(f64, f64)> = schur
+                .complex_eigenvalues()
+                .iter()
+                .map(|z: &Complex<f64>| (z.re, z.im))
+                .collect();
+            if out.iter().all(|z| z.0.is_finite() && z.1.is_finite()) {
+                return Some(out);
+            }
+        }
+    }
+    None
 }
 
 /// Largest real part of the eigenvalues (the closed-loop stability margin is its negative).
