@@ -2,9 +2,9 @@
 //! simulation, checked against closed forms, hand-derived gains and a second method.
 
 use advobs::adversary::{
-    NoiseSettings, PlaceError, Scenario, SimulationError, SimulationSettings, SinusoidNoise,
-    ackermann, draw_initial_state, place, place_observer, simulate, simulate_adversary,
-    simulate_with_noise,
+    NoiseError, NoiseSettings, PlaceError, Scenario, SimulationError, SimulationSettings,
+    SinusoidNoise, ackermann, draw_initial_state, place, place_observer, simulate,
+    simulate_adversary, simulate_with_noise,
 };
 use advobs::linalg::{care, lyap_adjoint};
 use advobs::{Mat, Vector};
@@ -508,7 +508,7 @@ fn sinusoid_noise_law_and_determinism() {
     assert!((mean - 0.5).abs() < 0.02, "mean frequency {mean}");
     assert!(matches!(
         SinusoidNoise::new(1, 5, 0.0, 0.01, 0),
-        Err(SimulationError::InvalidSetting { .. })
+        Err(NoiseError::InvalidSetting { .. })
     ));
 }
 

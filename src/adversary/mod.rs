@@ -6,16 +6,18 @@
 //! - [`place`]: pole placement, `F` with `eig(A - B F)` given (`u = -F x`, unlike the paper's
 //!   `u = K x`) and the observer gain `L` with `eig(A - L C)` given (Kautsky–Nichols–Van Dooren
 //!   with Tits–Yang pairs), plus Ackermann's formula as a cross-check;
-//! - [`observer`]: the adversary's sensor noise (a seeded sum of sinusoids per sensor);
+//! - [`noise`]: the adversary's sensor noise (a seeded sum of sinusoids per sensor), a leaf
+//!   module with its own [`NoiseError`];
 //! - [`simulate`]: exact (first-order-hold) simulation of the plant and the observer, the
-//!   running LQ cost and summary statistics of the estimation error.
+//!   running LQ cost and summary statistics of the estimation error. It uses [`noise`] and
+//!   [`place`]; neither uses it.
 
 pub mod experiment;
-pub mod observer;
+pub mod noise;
 pub mod place;
 pub mod simulate;
 
-pub use observer::{NoiseSettings, SinusoidNoise};
+pub use noise::{NoiseError, NoiseSettings, SinusoidNoise};
 pub use place::{
     PlaceError, PlaceSettings, Placement, ackermann, place, place_observer, place_observer_with,
     place_with,

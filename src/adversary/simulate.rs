@@ -31,7 +31,7 @@
 //! The grid is uniform: `N = ceil(t_end / dt)` steps of `h = t_end / N <= dt`.
 //! [`Trajectory`] stores one row per time sample (`N + 1` rows), as `Vec<Vec<f64>>`.
 
-use super::observer::SinusoidNoise;
+use super::noise::{NoiseError, NoiseSettings, SinusoidNoise};
 use super::place::{PlaceError, Placement, place_observer};
 use crate::{Mat, Vector};
 use rand::SeedableRng;
@@ -95,6 +95,17 @@ pub enum SimulationError {
     Place(#[from] PlaceError),
 }
 
+/// A noise parameter out of range is an invalid setting of the simulation (same message).
+impl From<NoiseError> for SimulationError {
+    fn from(e: NoiseError) -> Self {
+        match e {
+            NoiseError::InvalidSetting { what, value } => {
+                SimulationError::InvalidSetting { what, value }
+            }
+        }
+    }
+}
+
 /// Settings of a simulation; the defaults are the paper's Figure 4 set-up.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulationSettings {
@@ -105,7 +116,7 @@ pub struct SimulationSettings {
     /// Seed of the sensor noise.
     pub seed: u64,
     /// The sensor noise.
-    pub noise: super::observer::NoiseSettings,
+    pub noise: NoiseSettings,
 }
 
 impl Default for SimulationSettings {
@@ -114,7 +125,7 @@ impl Default for SimulationSettings {
             t_end: 20.0,
             dt: 0.01,
             seed: 0,
-            noise: super::observer::NoiseSettings::default(),
+            noise: NoiseSettings::default(),
         }
     }
 }

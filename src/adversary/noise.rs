@@ -9,11 +9,24 @@
 //! sensor, each sinusoid drawing its frequency and then its phase, so a seed fixes the noise on
 //! every platform.
 
-use super::simulate::SimulationError;
 use crate::Vector;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
+
+/// Errors of the noise model (a leaf: the simulation layer turns them into its own
+/// [`super::SimulationError::InvalidSetting`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NoiseError {
+    /// A noise parameter is out of range.
+    #[error("invalid setting {what} = {value}")]
+    InvalidSetting {
+        /// Which parameter.
+        what: &'static str,
+        /// Its value.
+        value: f64,
+    },
+}
 
 /// Parameters of the sum-of-sinusoids noise; the default is the paper's (5 sinusoids,
 /// frequencies up to `1/(2 pi)`, amplitude 0.01).
@@ -57,15 +70,15 @@ impl SinusoidNoise {
         max_freq_hz: f64,
         magnitude: f64,
         seed: u64,
-    ) -> Result<Self, SimulationError> {
+    ) -> Result<Self, NoiseError> {
         if !(max_freq_hz.is_finite() && max_freq_hz > 0.0) {
-            return Err(SimulationError::InvalidSetting {
+            return Err(NoiseError::InvalidSetting {
                 what: "noise max_freq_hz",
                 value: max_freq_hz,
             });
         }
         if !magnitude.is_finite() {
-            return Err(SimulationError::InvalidSetting {
+            return Err(NoiseError::InvalidSetting {
                 what: "noise magnitude",
                 value: magnitude,
             });
@@ -98,7 +111,7 @@ impl SinusoidNoise {
         p: usize,
         settings: &NoiseSettings,
         seed: u64,
-    ) -> Result<Self, SimulationError> {
+    ) -> Result<Self, NoiseError> {
         Self::new(
             p,
             settings.count,
