@@ -1,4 +1,4 @@
-//! The paper's quantities for a given gain `K` (eqs. 2–5 and Problem 2's `W_eps`):
+//! The paper's quantities for a given gain `K` (eqs. (2)–(5) and Problem 2's `W_eps`):
 //! the LQ cost matrix `P`, `J_s(K) = tr(P V)`, the observability Gramian `W`, the regularised
 //! Gramian `W_eps`, and the metrics `tr(W V)`, `tr(W^-1 V^-1)`, `tr(W_eps^-1 V^-1)`.
 //!
@@ -84,7 +84,7 @@ pub fn gramian_rhs(c: &Mat, epsilon: f64) -> Mat {
     c.transpose() * c + Mat::identity(n, n) * epsilon
 }
 
-/// `P` of eq. (3) (`eq:LE`): `(A+BK)'P + P(A+BK) + Q + K'RK = 0` (so `J_s(K) = tr(P V)`, eq. 2).
+/// `P` of eq. (3) (`eq:LE`): `(A+BK)'P + P(A+BK) + Q + K'RK = 0` (so `J_s(K) = tr(P V)`, eq. (2)).
 pub fn cost_matrix(m: &Mat, k: &Mat, q: &Mat, r: &Mat) -> Result<Lyapunov, LinalgError> {
     linalg::lyap_adjoint(m, &cost_rhs(k, q, r))
 }
@@ -127,10 +127,10 @@ pub struct GainMetrics {
     /// `A + B K`.
     #[serde(serialize_with = "linalg::dense::serialize_rows")]
     pub closed_loop: Mat,
-    /// LQ cost matrix `P` (eq. 3).
+    /// LQ cost matrix `P` (eq. (3)).
     #[serde(rename = "P", serialize_with = "linalg::dense::serialize_rows")]
     pub p: Mat,
-    /// Observability Gramian `W` (eq. 5).
+    /// Observability Gramian `W` (eq. (5)).
     #[serde(rename = "W", serialize_with = "linalg::dense::serialize_rows")]
     pub w: Mat,
     /// `J_s(K) = tr(P V)`.
@@ -140,13 +140,13 @@ pub struct GainMetrics {
     /// `tr((P - P*) V)`, the left side of the performance constraint, computed without
     /// cancellation ([`lq_excess_of`]).
     pub lq_excess: f64,
-    /// `J_o1 = tr(W V)` (eq. 4).
+    /// `J_o1 = tr(W V)` (eq. (4)).
     #[serde(rename = "trace_WV")]
     pub trace_wv: f64,
     /// `tr(W)` (Table I).
     #[serde(rename = "trace_W")]
     pub trace_w: f64,
-    /// `tr(W^-1 V^-1)` (`-J_o2`, eq. 4); `None` when `W` is singular.
+    /// `tr(W^-1 V^-1)` (`-J_o2`, eq. (4)); `None` when `W` is singular.
     #[serde(rename = "trace_Winv_Vinv")]
     pub trace_winv_vinv: Option<f64>,
     /// `tr(W^-1)` (Table I); `None` when `W` is singular.

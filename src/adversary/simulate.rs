@@ -26,7 +26,7 @@
 //! exactly as well: within a step `x(t_k + s) = e^{M s} x_k` (`M = A + BK`), so the increment is
 //! `x_k' W_h x_k` with `W_h = int_0^h e^{M's} (Q + K'RK) e^{Ms} ds = E22' E12` from the exponential
 //! of `[[-M' h, (Q + K'RK) h], [0, M h]]` (Van Loan). As `t -> inf`, `J(t) -> x0' P x0` with
-//! `M'P + PM + Q + K'RK = 0` (the paper's eq. (5) cost).
+//! `M'P + PM + Q + K'RK = 0` (eq. (3), the paper's cost matrix).
 //!
 //! The grid is uniform: `N = ceil(t_end / dt)` steps of `h = t_end / N <= dt`.
 //! [`Trajectory`] stores one row per time sample (`N + 1` rows), as `Vec<Vec<f64>>`.

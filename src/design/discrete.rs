@@ -387,7 +387,10 @@ pub fn solve_sdp(
     }
     let Some((sol, x, s)) = found else {
         return Err(last_err.map_or_else(
-            || DesignError::Failed("discrete SDP: no attempt ran".into()),
+            || DesignError::NoUsableStart {
+                method: Method::Sdp,
+                notes: notes.join("; "),
+            },
             DesignError::Sdp,
         ));
     };

@@ -353,9 +353,14 @@ pub enum DesignError {
     /// Algorithm 1's SDP returned a singular `S`, so `K = X S^-1` is undefined.
     #[error("Algorithm 1: the SDP's S is singular, K = X S^-1 undefined")]
     SingularS,
-    /// The method failed without any usable (feasible) result.
-    #[error("{0}")]
-    Failed(String),
+    /// No start (gradient) or attempt (SDP) of the method produced a result to return.
+    #[error("{method}: no start could be optimised: {notes}")]
+    NoUsableStart {
+        /// The method.
+        method: Method,
+        /// What each start or attempt reported.
+        notes: String,
+    },
     /// The method is not available for a discrete-time plant (yet); the message says which
     /// methods are.
     #[error(

@@ -127,7 +127,10 @@ pub fn solve(
     }
     let Some((sol, x, s)) = found else {
         return Err(last_err.map_or_else(
-            || DesignError::Failed("Algorithm 1: no attempt ran".into()),
+            || DesignError::NoUsableStart {
+                method: Method::Sdp,
+                notes: notes.join("; "),
+            },
             DesignError::Sdp,
         ));
     };

@@ -1,6 +1,6 @@
 //! Discrete algebraic Riccati equation with a cross term,
 //! `A'XA - X - (A'XB + S)(R + B'XB)^-1 (B'XA + S') + Q = 0`, stabilizing solution (the discrete
-//! twin of the paper's ARE, eq. (9); `docs/discrete-time.md`).
+//! twin of the paper's ARE, eq. (6); `docs/discrete-time.md`).
 //!
 //! Written by hand: neither `nalgebra` nor `faer` has a Riccati solver, and the standard route
 //! (Van Dooren's extended pencil with an *ordered* QZ decomposition, as in SLICOT `SB02OD` and

@@ -1,5 +1,5 @@
 //! Continuous algebraic Riccati equation `A'X + XA - X G X + Q = 0` (`G = B R^-1 B'`), stabilizing
-//! solution (the paper's ARE for `P*`, eq. (9)).
+//! solution (the paper's ARE for `P*`, eq. (6), `eq:realARE`).
 //!
 //! Method, and why:
 //! 1. **Scaling.** `X = s Y` with `s = sqrt(||Q|| / ||G||)`: `Y` solves the CARE with `sG`, `Q/s`,

@@ -175,7 +175,7 @@ impl LowRankProblem {
     }
 }
 
-/// The nominal LQR design `K* = -R^-1 B'P*` (eq. 9), `P* = Z* Z*'` (eq:realARE),
+/// The nominal LQR design `K* = -R^-1 B'P*` (eq. (6), `eq:realARE`), `P* = Z* Z*'`,
 /// `J* = tr(P* V) = ||Z*'E||_F^2`, in low-rank form.
 #[derive(Debug, Clone)]
 pub struct LowRankLqr {

@@ -1,5 +1,5 @@
 //! A small LMI modelling layer over the Clarabel interior-point solver (used by Algorithms 1
-//! and 2, Theorem 3 eq. (14) and the paper's (17)).
+//! and 2, Theorem 3's SDP (20) and Algorithm 2's subproblem (27)).
 //!
 //! No Rust crate provides an LMI/SDP *modelling* layer (CVX/YALMIP-style matrix variables and
 //! affine matrix expressions): Clarabel takes only the conic standard form

@@ -3,7 +3,7 @@
 //!
 //! **Formulation.** Over stabilizing `K`, with `M = A + BK`, the objective
 //! `T(K) = tr(W_eps^-1 V^-1)` (`M'W_eps + W_eps M + C'C + eps I = 0`) and the excess
-//! `E(K) = tr((P - P*) V)` (eq. 3 and the ARE, eq. 10) are smooth. `T` spans many decades, so
+//! `E(K) = tr((P - P*) V)` (eq. (3) and the ARE, eq. (6)) are smooth. `T` spans many decades, so
 //! the method maximises `ln T`; the constraint `g(K) = lambda - E(K) > 0` is kept by the
 //! log-barrier
 //!
@@ -248,9 +248,12 @@ pub fn gradients(
     check_positive("epsilon", epsilon)?;
     metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
     let ctx = Context::new(problem, nominal, f64::INFINITY, epsilon)?;
-    let p = ctx.point(k.clone()).ok_or_else(|| {
-        DesignError::Failed("W_eps is not positive definite at this gain".to_string())
-    })?;
+    let p = ctx
+        .point(k.clone())
+        .ok_or(DesignError::NotPositiveDefinite {
+            what: "W_eps",
+            context: " at this gain",
+        })?;
     let it = ctx.iterate(p)?;
     Ok(Gradients {
         t: it.p.t,
@@ -518,7 +521,10 @@ pub fn solve(
     }
     let k0 = ctx
         .point(nominal.k.clone())
-        .ok_or_else(|| DesignError::Failed("W_eps is not positive definite at K*".to_string()))?;
+        .ok_or(DesignError::NotPositiveDefinite {
+            what: "W_eps",
+            context: " at K*",
+        })?;
 
     let mut specs = vec![StartSpec::KStar];
     if settings.start_from_problem1 {
@@ -568,10 +574,10 @@ pub fn solve(
         }
     }
     let Some((name, mut out)) = best else {
-        return Err(DesignError::Failed(format!(
-            "no start could be optimised: {}",
-            run.notes.join("; ")
-        )));
+        return Err(DesignError::NoUsableStart {
+            method: Method::Gradient,
+            notes: run.notes.join("; "),
+        });
     };
 
     // Finish on the boundary when the constraint is active, or when the objective still pushes
