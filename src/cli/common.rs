@@ -29,6 +29,31 @@ pub fn load_problem(path: &Path) -> Result<Problem, CliError> {
     Ok(problem)
 }
 
+/// Load and validate a problem file that may be sparse ([`crate::model::LoadedProblem`]; errors
+/// are exit code 2), with the notes of [`load_problem`] on stderr, and for a sparse problem too
+/// large for the stabilizability screen, a note saying so.
+pub fn load_any(path: &Path) -> Result<crate::model::LoadedProblem, CliError> {
+    let problem = crate::model::LoadedProblem::load(path)?;
+    match problem.controllability() {
+        Some(crate::model::Controllability::StabilizableOnly {
+            uncontrollable_eigenvalues,
+        }) => eprintln!(
+            "note: {}: (A, B) is stabilizable but not controllable (the paper assumes \
+             controllable); uncontrollable stable eigenvalues: {}",
+            path.display(),
+            crate::report::table::complex_list(uncontrollable_eigenvalues)
+        ),
+        Some(crate::model::Controllability::Controllable) => {}
+        None => eprintln!(
+            "note: {}: sparse problem with n = {}: stabilizability is not screened at this size \
+             (the low-rank solvers fail with a typed error if it does not hold)",
+            path.display(),
+            problem.n()
+        ),
+    }
+    Ok(problem)
+}
+
 /// A design parameter from the flag, else the file's `[design]` table, else `default`;
 /// it must be finite and positive.
 pub fn positive_param(

@@ -1,11 +1,12 @@
 //! `advobs design FILE --objective trace|trace-inverse --lambda L [--method ...] [--json]`.
 
-use super::common::{self, load_problem, positive_param, to_json};
+use super::common::{self, load_any, positive_param, to_json};
 use super::lqr::metrics_text;
 use super::{CliError, Outcome};
+use crate::design::lowrank::{Design, LowRankResult};
 use crate::design::trace_inverse_ccp::Split;
 use crate::design::{self, DesignError, DesignResult, DesignSpec, Hooks, Method, Objective};
-use crate::model::Problem;
+use crate::model::{DesignDefaults, LoadedProblem};
 use crate::report::table;
 use std::path::PathBuf;
 
@@ -17,8 +18,9 @@ pub struct Args {
     /// Problem 1 (`trace`: minimise tr(WV)) or Problem 2 (`trace-inverse`: maximise tr(W_eps^-1 V^-1)).
     #[arg(long, value_parser = common::objective_parser(), default_value = "trace")]
     pub objective: Objective,
-    /// Algorithm: `dual` (default for trace) or `sdp` (Algorithm 1) for Problem 1; `ccp`
-    /// (Algorithm 2, default for trace-inverse) or `gradient` for Problem 2.
+    /// Algorithm: `dual` (default for trace), `sdp` (Algorithm 1) or `dual-lowrank` (low-rank
+    /// solves; the default for sparse problem files) for Problem 1; `ccp` (Algorithm 2,
+    /// default for trace-inverse) or `gradient` for Problem 2.
     #[arg(long, value_parser = common::method_parser())]
     pub method: Option<Method>,
     /// Trade-off: allowed excess LQ cost tr((P - P*)V) (default: the file's [design] lambda).
@@ -54,8 +56,8 @@ pub struct Args {
 }
 
 /// The design the arguments ask for: the problem file's [`DesignSpec`] with the flags on top.
-pub fn spec(args: &Args, problem: &Problem) -> Result<DesignSpec, CliError> {
-    let base = DesignSpec::for_problem(problem);
+pub fn spec(args: &Args, defaults: &DesignDefaults) -> Result<DesignSpec, CliError> {
+    let base = DesignSpec::for_defaults(defaults);
     let spec = DesignSpec {
         objective: args.objective,
         method: args.method,
@@ -96,6 +98,7 @@ pub fn design_error(e: DesignError) -> CliError {
             "--method {method} does not solve --objective {objective}"
         )),
         e @ DesignError::NotInDiscreteTime { .. } => CliError::Input(format!("--method: {e}")),
+        DesignError::Unsupported { .. } => CliError::Input(e.to_string()),
         e => CliError::Failed(format!("design failed: {e}")),
     }
 }
@@ -130,16 +133,52 @@ pub fn result_text(r: &DesignResult) -> String {
     out
 }
 
+/// Human-readable summary of a low-rank design (the tables of [`result_text`]; the dense
+/// matrices are not formed).
+pub fn low_rank_text(r: &LowRankResult) -> String {
+    let mut out = super::lqr::low_rank_metrics_text(&r.metrics);
+    out.push_str("Design:\n");
+    let mut rows = vec![
+        ("lambda", table::num(r.lambda)),
+        ("constraint slack", format!("{:.3e}", r.constraint_slack)),
+        ("status", format!("{:?}", r.status)),
+        ("method", r.method.to_string()),
+        ("iterations", r.solver.iterations.to_string()),
+        ("seconds", format!("{:.3}", r.solver.solve_seconds)),
+    ];
+    if let Some(nu) = r.dual_multiplier {
+        rows.push(("dual multiplier nu*", table::num(nu)));
+    }
+    if let Some(n) = r.solver.riccati_solves {
+        rows.push(("Riccati solves", n.to_string()));
+    }
+    out.push_str(&table::key_values(&rows));
+    for n in &r.notes {
+        out.push_str(&format!("note: {n}\n"));
+    }
+    out
+}
+
 /// Run `advobs design`.
 pub fn run(args: Args) -> Result<Outcome, CliError> {
-    let problem = load_problem(&args.file)?;
-    let spec = spec(&args, &problem)?;
-    let nominal = crate::lqr::lqr_for(&problem)
-        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
-    let r =
-        design::solve_with(&problem, &nominal, &spec, Hooks::default()).map_err(design_error)?;
-    let verdict = r.verdict();
-    let json = to_json(&r)?;
+    let loaded = load_any(&args.file)?;
+    let spec = spec(&args, loaded.design())?;
+    let design = match &loaded {
+        LoadedProblem::Dense(problem) => {
+            let nominal = crate::lqr::lqr_for(problem)
+                .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+            Design::Dense(
+                design::solve_with(problem, &nominal, &spec, Hooks::default())
+                    .map_err(design_error)?,
+            )
+        }
+        LoadedProblem::Sparse(_) => design::solve_any(&loaded, &spec).map_err(design_error)?,
+    };
+    let verdict = design.verdict();
+    let (json, text) = match &design {
+        Design::Dense(r) => (to_json(r)?, result_text(r)),
+        Design::LowRank(r) => (to_json(r)?, low_rank_text(r)),
+    };
     if let Some(path) = &args.out {
         std::fs::write(path, &json)
             .map_err(|e| CliError::Input(format!("cannot write {}: {e}", path.display())))?;
@@ -147,7 +186,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     if args.json {
         println!("{json}");
     } else {
-        print!("{}", result_text(&r));
+        print!("{text}");
         println!(
             "Status: {}",
             if verdict.is_certified() {

@@ -1,8 +1,10 @@
 //! `advobs lqr FILE [--json]`: the nominal design and the adversary's metrics at `K*`.
 
-use super::common::{load_problem, to_json};
+use super::common::{load_any, to_json};
 use super::{CliError, Outcome};
+use crate::design::lowrank::LowRankMetrics;
 use crate::metrics::{self, GainMetrics};
+use crate::model::LoadedProblem;
 use crate::report::table;
 use crate::verdict::Certification;
 use serde::Serialize;
@@ -31,6 +33,120 @@ pub struct LqrReport {
     /// The metrics of `K*`.
     #[serde(flatten)]
     pub metrics: GainMetrics,
+}
+
+/// JSON output of `advobs lqr` on a sparse problem: the keys of [`LqrReport`] (dense-only
+/// quantities `null`, the low-rank evidence under `evidence.low_rank`).
+#[derive(Debug, Serialize)]
+pub struct LowRankLqrReport {
+    /// Problem name.
+    pub name: Option<String>,
+    /// `certified` or `not_certified`.
+    pub status: Certification,
+    /// The metrics of `K*`.
+    #[serde(flatten)]
+    pub metrics: LowRankMetrics,
+}
+
+/// Largest `n` for which the sparse tables print `K` in full.
+const PRINT_K_MAX_N: usize = 12;
+
+/// Tables for one gain's metrics on a sparse problem (shared by `lqr` and `design`): the rows of
+/// [`metrics_text`] that exist in low-rank form, and the low-rank solves.
+pub fn low_rank_metrics_text(m: &LowRankMetrics) -> String {
+    let mut out = String::new();
+    if m.n <= PRINT_K_MAX_N {
+        out.push_str(&table::titled_matrix("K", &m.k));
+    } else {
+        out.push_str(&format!(
+            "K ({}x{}): ||K||_F = {} (the entries are in the JSON, --json / --out)\n",
+            m.k.nrows(),
+            m.k.ncols(),
+            table::num(m.k.norm())
+        ));
+    }
+    out.push_str(&format!(
+        "A + BK, P, W: not formed (sparse problem, n = {}; P and W are kept as low-rank factors)\n",
+        m.n
+    ));
+    out.push_str("Performance:\n");
+    out.push_str(&table::key_values(&[
+        ("J_s(K) = tr(PV)", table::num(m.lq_cost)),
+        ("J* = tr(P*V)", table::num(m.lq_cost_optimal)),
+        ("excess tr((P-P*)V)", table::num(m.lq_excess)),
+    ]));
+    out.push_str("Adversary's observability:\n");
+    let eig: Vec<String> = m
+        .gramian_eigenvalues
+        .iter()
+        .take(8)
+        .map(|v| table::num(*v))
+        .collect();
+    let more = m.gramian_eigenvalues.len().saturating_sub(8);
+    let mut eig = eig.join(", ");
+    if more > 0 {
+        eig.push_str(&format!(", ... ({more} more nonzero)"));
+    }
+    out.push_str(&table::key_values(&[
+        ("tr(W V)", table::num(m.trace_wv)),
+        ("tr(W)", table::num(m.trace_w)),
+        ("tr(W^-1 V^-1)", "inf (W and V are low rank)".to_string()),
+        ("eig(W)", eig),
+    ]));
+    out.push_str("Evidence:\n");
+    let ev = &m.evidence;
+    out.push_str(&table::key_values(&[
+        ("Riccati residual", format!("{:.2e}", ev.riccati_residual)),
+        ("Lyapunov residual", format!("{:.2e}", ev.lyapunov_residual)),
+        (
+            "stability of A + BK",
+            "certified by the converged Lyapunov solves (eigenvalues not computed)".to_string(),
+        ),
+        (
+            "J_s two ways",
+            format!("{:.2e} relative difference", ev.low_rank.cost_consistency),
+        ),
+    ]));
+    let lr = &ev.low_rank;
+    let solves = [
+        ("nominal CARE (RADI)", Some(&lr.nominal_riccati)),
+        ("CARE at nu* (RADI)", lr.riccati.as_ref()),
+        ("Lemma 1 excess (LR-ADI)", lr.excess_lyapunov.as_ref()),
+        ("cost P (LR-ADI)", Some(&lr.cost_lyapunov)),
+        ("Gramian W (LR-ADI)", lr.gramian_lyapunov.as_ref()),
+    ];
+    let header: Vec<String> = [
+        "low-rank solve",
+        "residual",
+        "rank",
+        "iterations",
+        "shifts",
+        "seconds",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    let rows: Vec<Vec<String>> = solves
+        .iter()
+        .filter_map(|(name, e)| {
+            e.map(|e| {
+                vec![
+                    name.to_string(),
+                    format!("{:.2e}", e.residual),
+                    e.rank.to_string(),
+                    e.iterations.to_string(),
+                    e.distinct_shifts.to_string(),
+                    format!("{:.3}", e.seconds),
+                ]
+            })
+        })
+        .collect();
+    out.push_str(&table::grid(&header, &rows));
+    out.push_str(&format!(
+        "  sparse LU factorisations {}, solves {}\n",
+        lr.pool.factorizations, lr.pool.solves
+    ));
+    out
 }
 
 /// Tables for one gain's metrics (shared by `lqr` and `design`).
@@ -101,7 +217,40 @@ pub fn time_domain_text(m: &GainMetrics) -> String {
 
 /// Run `advobs lqr`.
 pub fn run(args: Args) -> Result<Outcome, CliError> {
-    let problem = load_problem(&args.file)?;
+    let problem = match load_any(&args.file)? {
+        LoadedProblem::Dense(p) => p,
+        LoadedProblem::Sparse(sp) => {
+            let m = crate::design::lowrank::lqr_sparse(&sp.problem)
+                .map_err(|e| CliError::Failed(format!("{}: {e}", args.file.display())))?;
+            let verdict = crate::verdict::Verdict::from_reasons(m.evidence.check());
+            if args.json {
+                let report = LowRankLqrReport {
+                    name: sp.name.clone(),
+                    status: verdict.certification(),
+                    metrics: m,
+                };
+                println!("{}", to_json(&report)?);
+            } else {
+                let title = sp.name.as_deref().unwrap_or("problem");
+                println!(
+                    "Nominal LQR design for {title} (sparse, low-rank: n = {}, m = {}, p = {})",
+                    sp.problem.n(),
+                    sp.problem.m(),
+                    sp.problem.p()
+                );
+                print!("{}", low_rank_metrics_text(&m));
+                println!(
+                    "Status: {}",
+                    if verdict.is_certified() {
+                        "certified"
+                    } else {
+                        "NOT certified (residual check failed)"
+                    }
+                );
+            }
+            return Ok(Outcome::of(&verdict));
+        }
+    };
     let epsilon = match args.epsilon.or(problem.design.epsilon) {
         Some(e) if !(e.is_finite() && e > 0.0) => {
             return Err(CliError::Input(format!(

@@ -10,6 +10,7 @@ pub mod certify;
 pub mod common;
 pub mod compare;
 pub mod design;
+pub mod generate;
 pub mod lqr;
 pub mod reproduce;
 pub mod simulate;
@@ -66,6 +67,9 @@ pub enum Command {
     /// sampled-data weights Q_d, N_d, R_d by Van Loan's integral), written as a problem file.
     #[command(after_help = EXIT_CODES)]
     C2d(c2d::Args),
+    /// Write a generated sparse benchmark model (heat2d, network) as a problem file.
+    #[command(after_help = EXIT_CODES)]
+    Generate(generate::Args),
 }
 
 /// How a command ended (errors are [`CliError`]).
@@ -127,6 +131,7 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
         Command::Compare(a) => compare::run(a),
         Command::Reproduce(a) => reproduce::run(a),
         Command::C2d(a) => c2d::run(a),
+        Command::Generate(a) => generate::run(a),
     }
 }
 

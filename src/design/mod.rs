@@ -12,6 +12,7 @@
 
 pub mod discrete;
 pub mod gradient;
+pub mod lowrank;
 pub mod spec;
 pub mod trace_dual;
 pub mod trace_inverse_ccp;
@@ -19,6 +20,7 @@ pub mod trace_inverse_ccp;
 pub use gradient as trace_inverse_gradient;
 pub mod trace_sdp;
 
+pub use lowrank::{Design, LowRankResult, solve_any};
 pub use spec::{DesignSpec, Hooks, check_available, solve, solve_with};
 
 use crate::metrics::{AnalysisError, GainMetrics};
@@ -49,6 +51,9 @@ pub enum Method {
     Ccp,
     /// Problem 2 by barrier quasi-Newton on `K`.
     Gradient,
+    /// Problem 1 by the dual search with low-rank Riccati and Lyapunov solves
+    /// ([`crate::lowrank::dual`]); the default for sparse problems.
+    DualLowRank,
 }
 
 impl Objective {
@@ -74,11 +79,19 @@ impl Objective {
 
 impl Method {
     /// Every method, in the order Problem 1's then Problem 2's.
-    pub const ALL: [Method; 4] = [Method::Dual, Method::Sdp, Method::Ccp, Method::Gradient];
+    pub const ALL: [Method; 5] = [
+        Method::Dual,
+        Method::Sdp,
+        Method::Ccp,
+        Method::Gradient,
+        Method::DualLowRank,
+    ];
 
-    /// The name used in files, flags and JSON (`dual`, `sdp`, `ccp`, `gradient`).
+    /// The name used in files, flags and JSON (`dual`, `sdp`, `ccp`, `gradient`,
+    /// `dual-lowrank`).
     pub fn name(self) -> &'static str {
         match self {
+            Method::DualLowRank => "dual-lowrank",
             Method::Dual => "dual",
             Method::Sdp => "sdp",
             Method::Ccp => "ccp",
@@ -89,7 +102,7 @@ impl Method {
     /// The objective this method solves.
     pub fn objective(self) -> Objective {
         match self {
-            Method::Dual | Method::Sdp => Objective::Trace,
+            Method::Dual | Method::Sdp | Method::DualLowRank => Objective::Trace,
             Method::Ccp | Method::Gradient => Objective::TraceInverse,
         }
     }
@@ -373,6 +386,17 @@ pub enum DesignError {
         /// The discrete-time methods that solve the same objective (or a remark).
         available: &'static str,
     },
+    /// A low-rank solve failed (sparse problems, `--method dual-lowrank`).
+    #[error("low-rank solver: {0}")]
+    LowRank(#[from] crate::lowrank::LowRankError),
+    /// The problem's storage or weights do not allow what was asked (Problem 2 on a sparse
+    /// problem, a dense method on a sparse problem too large for it, Problem 2 with a
+    /// semidefinite `V`).
+    #[error("{message}")]
+    Unsupported {
+        /// Why, in one line.
+        message: String,
+    },
 }
 
 impl DesignError {
@@ -386,6 +410,7 @@ impl DesignError {
                 | DesignError::MissingParameter { .. }
                 | DesignError::MethodObjective { .. }
                 | DesignError::NotInDiscreteTime { .. }
+                | DesignError::Unsupported { .. }
         )
     }
 }

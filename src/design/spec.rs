@@ -91,7 +91,11 @@ impl DesignSpec {
     /// The defaults, overridden by the problem file's `[design]` table (`lambda`, `epsilon`,
     /// `delta`, `max_iterations`).
     pub fn for_problem(problem: &Problem) -> DesignSpec {
-        let d = &problem.design;
+        DesignSpec::for_defaults(&problem.design)
+    }
+
+    /// The defaults, overridden by a `[design]` table `d` (dense or sparse problem files).
+    pub fn for_defaults(d: &crate::model::DesignDefaults) -> DesignSpec {
         let base = DesignSpec::default();
         DesignSpec {
             lambda: d.lambda,
@@ -229,6 +233,15 @@ pub fn solve_with(
     let mut ignore = |_: &IterationRecord| {};
     let on_iteration = hooks.on_iteration.unwrap_or(&mut ignore);
     spec.validate()?;
+    if spec.objective == Objective::TraceInverse && problem.v_is_semidefinite() {
+        return Err(DesignError::Unsupported {
+            message: format!(
+                "{}: Problem 2 (trace-inverse) needs V > 0 (it maximises tr(W_eps^-1 V^-1)); \
+                 weights.V_factor gives only V = EE' >= 0: give weights.V instead",
+                problem.origin
+            ),
+        });
+    }
     if let Some((reduced, shift)) = problem.without_cross_term() {
         return solve_without_cross(problem, nominal, spec, on_iteration, &reduced, &shift);
     }
@@ -248,6 +261,7 @@ pub fn solve_with(
         };
     }
     match spec.method() {
+        Method::DualLowRank => super::lowrank::solve_dense(problem, nominal, lambda, spec),
         Method::Dual => trace_dual::solve(problem, nominal, lambda, &spec.dual_settings()),
         Method::Sdp => trace_sdp::solve(problem, nominal, lambda, &spec.sdp_settings()),
         Method::Ccp => trace_inverse_ccp::solve_with_progress(

@@ -171,9 +171,7 @@ impl LyapunovSolver {
         let n = a.nrows();
         check_square(a, n, "A (Lyapunov)")?;
         check_finite(a, "A (Lyapunov)")?;
-        if n >= SIGN_MIN_N
-            && let Some(sign) = sign_iterates(a).map(Arc::new)
-        {
+        let sign_pair = |sign: Arc<SignIterates>| {
             let forward = Self {
                 a: a.clone(),
                 sign: Some(Arc::clone(&sign)),
@@ -186,9 +184,21 @@ impl LyapunovSolver {
                 sign_transposed: true,
                 schur: OnceLock::new(),
             };
-            return Ok((forward, adjoint));
+            (forward, adjoint)
+        };
+        if n >= SIGN_MIN_N
+            && let Some(sign) = sign_iterates(a).map(Arc::new)
+        {
+            return Ok(sign_pair(sign));
         }
-        let RealSchur { u, t } = real_schur(a)?;
+        // Below SIGN_MIN_N: the Schur form, or the sign function when nalgebra's Francis QR
+        // does not converge (it fails on Penzl's heat closed loops at n = 100) and A is Hurwitz.
+        let RealSchur { u, t } = match real_schur(a) {
+            Ok(s) => s,
+            Err(e) => {
+                return sign_iterates(a).map(|s| sign_pair(Arc::new(s))).ok_or(e);
+            }
+        };
         let rev = |i: usize| n - 1 - i;
         let t_adj = Mat::from_fn(n, n, |i, j| t[(rev(j), rev(i))]);
         let u_adj = Mat::from_fn(n, n, |i, j| u[(i, rev(j))]);
@@ -213,14 +223,17 @@ impl LyapunovSolver {
         } else {
             None
         };
-        let solver = Self {
+        let mut solver = Self {
             a,
             sign,
             sign_transposed: false,
             schur: OnceLock::new(),
         };
-        if solver.sign.is_none() {
-            solver.schur()?;
+        if solver.sign.is_none()
+            && let Err(e) = solver.schur()
+        {
+            // nalgebra's Francis QR did not converge: the sign function, when A is Hurwitz.
+            solver.sign = Some(Arc::new(sign_iterates(&solver.a).ok_or(e)?));
         }
         Ok(solver)
     }
@@ -804,6 +817,34 @@ mod tests {
         assert!(res <= 1e-12 * scale, "{res:e} vs {scale:e}");
         let care = crate::linalg::care(&a, &heat.b, &(heat.cq.transpose() * &heat.cq), &heat.r);
         assert!(care.is_ok(), "{care:?}");
+    }
+
+    /// The heat model's closed loop `A - BB'P` at n = 100 (non-symmetric; nalgebra's Francis QR
+    /// does not converge on it): solved by the sign-function fallback, for both equations of
+    /// [`LyapunovSolver::pair`], residuals recomputed here.
+    #[test]
+    fn heat_closed_loop_n100_falls_back_to_the_sign_function() {
+        let heat = crate::lowrank::generate::heat2d(10, 2, 2).unwrap();
+        let a = crate::lowrank::sparse::to_dense(&heat.a);
+        let q = heat.cq.transpose() * &heat.cq;
+        let care = crate::linalg::care(&a, &heat.b, &q, &heat.r).unwrap();
+        let m = &a - &heat.b * &care.gain;
+        let rhs = &heat.b * heat.b.transpose();
+        let (fwd, adj) = LyapunovSolver::pair(&m).unwrap();
+        let x = fwd.solve(&rhs).unwrap().x;
+        let res = (&m * &x + &x * m.transpose() + &rhs).norm();
+        assert!(
+            res <= 1e-12 * (2.0 * m.norm() * x.norm() + rhs.norm()),
+            "{res:e}"
+        );
+        let y = adj.solve(&q).unwrap().x;
+        let res = (m.transpose() * &y + &y * &m + &q).norm();
+        assert!(
+            res <= 1e-12 * (2.0 * m.norm() * y.norm() + q.norm()),
+            "{res:e}"
+        );
+        let z = LyapunovSolver::adjoint(&m).unwrap().solve(&q).unwrap().x;
+        assert!((&z - &y).norm() <= 1e-10 * y.norm());
     }
 
     #[test]

@@ -647,29 +647,54 @@ fn finish_point(
     Ok(d)
 }
 
-/// The cost and Gramian of the returned gain, and the assembled result.
-fn finish(
-    search: &mut Search<'_>,
-    lambda: f64,
-    k: Mat,
-    nu: Option<f64>,
-    status: Status,
-    (solves, start): (usize, Instant),
-    notes: Vec<String>,
-) -> Result<LowRankDesign, LowRankError> {
-    let p = search.problem;
+/// The cost and the adversary's Gramian of one gain, in low-rank form (the metrics of
+/// [`crate::metrics::GainMetrics`] that have one).
+#[derive(Debug, Clone, Serialize)]
+pub struct LowRankGain {
+    /// `J_s(K) = tr(E'PE)` from the cost equation (3).
+    pub lq_cost: f64,
+    /// `tr(W V) = ||Z_W'E||_F^2` from the Gramian equation (5).
+    pub trace_wv: f64,
+    /// `tr(W) = ||Z_W||_F^2`.
+    pub trace_w: f64,
+    /// The nonzero eigenvalues of `W` (descending), from its factor.
+    pub gramian_eigenvalues: Vec<f64>,
+    /// The cost equation's solve.
+    pub cost_lyapunov: SolveEvidence,
+    /// The Gramian equation's solve (absent when `C` has no rows).
+    pub gramian_lyapunov: Option<SolveEvidence>,
+}
+
+/// [`LowRankGain`] of the gain `k` (`m x n`, paper convention) on `problem`: two LR-ADI solves
+/// with the closed loop `A + BK` (eq. 3 with the factor `[Cq', K'L]`, eq. 5 with `C'`). An
+/// unstable closed loop makes them fail ([`LowRankError::NotConverged`]).
+pub fn evaluate_gain(
+    problem: &LowRankProblem,
+    k: &Mat,
+    settings: &AdiSettings,
+) -> Result<LowRankGain, LowRankError> {
+    check_matrix(k, "K", Some(problem.m()), Some(problem.n()))?;
+    let mut pool = problem.lock()?;
+    gain_of(&mut pool, problem, k, settings)
+}
+
+fn gain_of(
+    pool: &mut ShiftPool,
+    p: &LowRankProblem,
+    k: &Mat,
+    adi: &AdiSettings,
+) -> Result<LowRankGain, LowRankError> {
     let n = p.n();
-    let adi = &search.settings.adi;
-    let op = Operator::closed_loop_adjoint(&p.b, &k);
+    let op = Operator::closed_loop_adjoint(&p.b, k);
     let kl = k.transpose() * &p.l;
     let g = hcat(
         &[to_faer(&p.cq.transpose()).as_ref(), to_faer(&kl).as_ref()],
         n,
     );
-    let cost = lyap_lr_faer(&mut search.pool, &op, g.as_ref(), adi)?;
+    let cost = lyap_lr_faer(pool, &op, g.as_ref(), adi)?;
     let gram = if p.c.nrows() > 0 {
         Some(lyap_lr_faer(
-            &mut search.pool,
+            pool,
             &op,
             to_faer(&p.c.transpose()).as_ref(),
             adi,
@@ -687,9 +712,33 @@ fn finish(
         }
         None => (0.0, 0.0, Vec::new()),
     };
+    Ok(LowRankGain {
+        lq_cost,
+        trace_wv,
+        trace_w,
+        gramian_eigenvalues: eig,
+        cost_lyapunov: SolveEvidence::from(&cost),
+        gramian_lyapunov: gram.as_ref().map(SolveEvidence::from),
+    })
+}
+
+/// The cost and Gramian of the returned gain, and the assembled result.
+fn finish(
+    search: &mut Search<'_>,
+    lambda: f64,
+    k: Mat,
+    nu: Option<f64>,
+    status: Status,
+    (solves, start): (usize, Instant),
+    notes: Vec<String>,
+) -> Result<LowRankDesign, LowRankError> {
+    let p = search.problem;
+    let g = gain_of(&mut search.pool, p, &k, &search.settings.adi)?;
+    let (lq_cost, trace_wv, trace_w, eig) =
+        (g.lq_cost, g.trace_wv, g.trace_w, g.gramian_eigenvalues);
     let nominal_ev = SolveEvidence::from(&search.nominal.care);
-    let cost_ev = SolveEvidence::from(&cost);
-    let gram_ev = gram.as_ref().map(SolveEvidence::from);
+    let cost_ev = g.cost_lyapunov;
+    let gram_ev = g.gramian_lyapunov;
     let j_star = search.nominal.cost;
     let mut d = LowRankDesign {
         lambda,

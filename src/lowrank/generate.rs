@@ -43,6 +43,65 @@ pub struct SparseModel {
     pub e: Mat,
 }
 
+/// Write `model` as a sparse problem file: `dir/problem.toml` referring to `A.mtx` (coordinate
+/// format), `B.mtx`, `C.mtx`, `Cq.mtx` (`weights.Q_factor`) and `E.mtx` (`weights.V_factor`)
+/// (array format), with `R` inline (the format of [`crate::model::sparse`]). Creates `dir`;
+/// returns the path of `problem.toml`. No `lambda` is written: give it on the command line.
+pub fn write_problem(
+    model: &SparseModel,
+    dir: &std::path::Path,
+) -> Result<std::path::PathBuf, LowRankError> {
+    let io = |origin: &std::path::Path| {
+        let origin = origin.display().to_string();
+        move |e: std::io::Error| LowRankError::Io {
+            origin,
+            message: e.to_string(),
+        }
+    };
+    std::fs::create_dir_all(dir).map_err(io(dir))?;
+    super::mtx::write_sparse(&dir.join("A.mtx"), &model.a)?;
+    for (name, m) in [
+        ("B.mtx", &model.b),
+        ("C.mtx", &model.c),
+        ("Cq.mtx", &model.cq),
+        ("E.mtx", &model.e),
+    ] {
+        super::mtx::write_dense(&dir.join(name), m)?;
+    }
+    let rows: Vec<String> = (0..model.r.nrows())
+        .map(|i| {
+            let row: Vec<String> = (0..model.r.ncols())
+                .map(|j| format!("{:?}", model.r[(i, j)]))
+                .collect();
+            format!("[{}]", row.join(", "))
+        })
+        .collect();
+    let (n, m, p) = (model.a.nrows(), model.b.ncols(), model.c.nrows());
+    let text = format!(
+        "# Sparse problem file written by advobs {} (generated, reproducible).\n\
+         # n = {n} states, m = {m} inputs, p = {p} adversary sensors.\n\
+         # A is a coordinate Matrix Market file, so `advobs design` solves Problem 1 in\n\
+         # low-rank form; give lambda on the command line, e.g. --lambda 0.1 --relative.\n\
+         name = {:?}\n\n\
+         [plant]\n\
+         A = {{ file = \"A.mtx\" }}\n\
+         B = {{ file = \"B.mtx\" }}\n\n\
+         [adversary]\n\
+         C = {{ file = \"C.mtx\" }}\n\n\
+         [weights]\n\
+         # Q = Cq'Cq and V = EE' (the low-rank factors).\n\
+         Q_factor = {{ file = \"Cq.mtx\" }}\n\
+         R = [{}]\n\
+         V_factor = {{ file = \"E.mtx\" }}\n",
+        env!("CARGO_PKG_VERSION"),
+        model.name,
+        rows.join(", ")
+    );
+    let path = dir.join("problem.toml");
+    std::fs::write(&path, text).map_err(io(&path))?;
+    Ok(path)
+}
+
 /// The grid size `N` whose `N^2` is nearest to `n` (at least 1).
 pub fn grid_for(n: usize) -> usize {
     let mut g = (n as f64).sqrt().round() as usize;

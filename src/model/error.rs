@@ -252,6 +252,17 @@ pub enum ModelError {
         /// What is wrong.
         message: String,
     },
+    /// A matrix file (`{ file = "A.mtx" }`) is missing or malformed (`message` names the matrix
+    /// file and, for a malformed one, its line and column).
+    #[error("{file}: {key}: {message}")]
+    MatrixFile {
+        /// File name (the problem file).
+        file: String,
+        /// Full dotted key.
+        key: String,
+        /// The reader's message.
+        message: String,
+    },
     /// A numerical check could not be carried out (e.g. the eigenvalue iteration failed).
     #[error("{file}: {key}: numerical check failed: {message}")]
     Numerical {
@@ -288,6 +299,7 @@ impl ModelError {
             | ModelError::StateIndex { file, .. }
             | ModelError::SensorIndex { file, .. }
             | ModelError::InvalidValue { file, .. }
+            | ModelError::MatrixFile { file, .. }
             | ModelError::Numerical { file, .. } => file,
         }
     }
@@ -315,6 +327,7 @@ impl ModelError {
             | ModelError::NotPositive { key, .. }
             | ModelError::StateIndex { key, .. }
             | ModelError::InvalidValue { key, .. }
+            | ModelError::MatrixFile { key, .. }
             | ModelError::Numerical { key, .. } => Some(key),
         }
     }

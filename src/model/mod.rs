@@ -29,6 +29,15 @@
 //! seed = 7                       # random seed
 //! ```
 //!
+//! Any matrix may instead name a Matrix Market file, `A = { file = "A.mtx" }` (array or
+//! coordinate format, [`crate::lowrank::mtx`]), with the path relative to the problem file. The
+//! weights may be given as factors: `Q_factor = Cq` (`q x n`, `Q = Cq'Cq`) instead of `Q`, and
+//! `V_factor = E` (`n x r`, `V = EE'`) instead of `V`; then `V` need only be positive
+//! semidefinite, which Problem 1 accepts and Problem 2 (which needs `V^-1`) rejects. A
+//! coordinate-format `A` makes the problem *sparse*: [`LoadedProblem::load`] returns a
+//! [`SparseProblem`] ([`sparse`]), solved in low-rank form; [`Problem::load`] reads such a file
+//! densely up to [`DENSE_MAX_N`] states.
+//!
 //! Integers are accepted wherever a number is expected. Unknown keys are errors (in every table,
 //! the top level included), so a misspelt key is never silently ignored. Every error names the
 //! file, the key (`weights.Q`, `plant.A`, ...) and, where relevant, the 1-based row and column.
@@ -36,9 +45,10 @@
 //! # Validation
 //!
 //! All matrices non-empty and finite; `A` square (`n x n`), `B` `n x m`, `C` `p x n`, `Q` and `V`
-//! `n x n`, `R` `m x m`; `Q`, `R`, `V` symmetric to a relative tolerance ([`SYMMETRY_TOL`]) and then
-//! symmetrised; `Q` positive semidefinite ([`PSD_TOL`]), `R` and `V` positive definite
-//! ([`PD_TOL`]); `(A, B)` stabilizable (PBH test, [`crate::linalg::pbh`]). The paper's
+//! `n x n` (`Cq` with `n` columns, `E` with `n` rows), `R` `m x m`; `Q`, `R`, `V` symmetric to a
+//! relative tolerance ([`SYMMETRY_TOL`]) and then symmetrised; `Q` positive semidefinite
+//! ([`PSD_TOL`]), `R` and `V` positive definite ([`PD_TOL`]; `V` only semidefinite when given
+//! as `V_factor`); `(A, B)` stabilizable (PBH test, [`crate::linalg::pbh`]). The paper's
 //! Assumption 1 (controllability) is recorded, not enforced: see [`Problem::controllability`].
 //!
 //! # Time domain and cross weight (issue 16, `docs/discrete-time.md`)
@@ -58,12 +68,14 @@
 mod c2d;
 mod error;
 pub mod gain;
+pub mod sparse;
 mod toml;
 mod validate;
 
 pub use c2d::{ZeroOrderHold, zero_order_hold};
 pub use error::ModelError;
 pub use gain::{GainFileError, read_gain_file};
+pub use sparse::{LoadedProblem, SparseProblem};
 
 use crate::Mat;
 use validate::{check_simulation, validate};
@@ -77,6 +89,10 @@ pub const SYMMETRY_TOL: f64 = 1e-10;
 /// Relative PSD tolerance for `Q`: `min eig < -PSD_TOL * max(1, max|eig|)` is an error (real data
 /// carries rounding-level negative eigenvalues).
 pub const PSD_TOL: f64 = 1e-10;
+
+/// Largest dimension a dense problem may have when its matrices come from coordinate Matrix
+/// Market files (`n x n` dense storage and `O(n^3)` solvers: ~128 MB per matrix at this size).
+pub const DENSE_MAX_N: usize = 4000;
 
 /// Relative PD tolerance for `R` and `V`: `min eig <= PD_TOL * max eig` is an error.
 pub const PD_TOL: f64 = 1e-14;
@@ -114,6 +130,9 @@ pub struct Problem {
     /// The cross weight `N` (n x m) of the stage cost `x'Qx + 2x'Nu + u'Ru` (`[weights] N`);
     /// `None` when absent or zero.
     pub cross: Option<Mat>,
+    /// `V` came from `weights.V_factor` (`V = EE'`) and is only positive semidefinite: fine for
+    /// Problem 1, not for Problem 2 (which needs `V^-1`).
+    v_semidefinite: bool,
 }
 
 /// Whether the plant is `dx/dt = Ax + Bu` or `x_{k+1} = A x_k + B u_k` (`[plant] dt`).
@@ -224,6 +243,12 @@ impl Problem {
         &self.controllability
     }
 
+    /// `true` when `V` is only known to be positive semidefinite (`weights.V_factor`, `V = EE'`):
+    /// Problem 1 accepts it, Problem 2 (which needs `V^-1`) does not.
+    pub fn v_is_semidefinite(&self) -> bool {
+        self.v_semidefinite
+    }
+
     /// `true` when `(A, B)` is controllable (Assumption 1 holds).
     pub fn is_controllable(&self) -> bool {
         self.controllability == Controllability::Controllable
@@ -254,6 +279,7 @@ impl Problem {
             SimulationDefaults::default(),
             TimeDomain::Continuous,
             None,
+            false,
         )
     }
 
@@ -279,6 +305,7 @@ impl Problem {
             self.simulation.clone(),
             time_domain,
             cross,
+            self.v_semidefinite,
         )
     }
 

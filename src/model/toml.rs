@@ -6,7 +6,7 @@ use std::path::Path;
 
 use ::toml::{Table, Value};
 
-use super::validate::{check_a, check_b, check_entries, validate};
+pub(super) use super::validate::{check_a, check_b, check_entries, validate};
 use super::{DesignDefaults, ModelError, Problem, SimulationDefaults, TimeDomain};
 use crate::Mat;
 
@@ -18,29 +18,41 @@ impl Problem {
             file: origin.clone(),
             message: e.to_string(),
         })?;
-        Problem::from_toml_str(&text, &origin)
+        Problem::from_toml_str_in(&text, &origin, path.parent())
     }
 
     /// Parse and validate problem-file text; `origin` (usually the file name) prefixes messages.
+    /// Matrices given as `{ file = "..." }` are read relative to the current directory.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Problem, ModelError> {
-        let p = Parser { file: origin };
-        let table: Table = text.parse::<Table>().map_err(|e| {
-            let (line, column) = e.span().map_or((0, 0), |s| line_column(text, s.start));
-            ModelError::Syntax {
-                file: origin.to_string(),
-                line,
-                column,
-                message: one_line(e.message()),
-            }
-        })?;
-        p.check_keys(&table, "")?;
+        Problem::from_toml_str_in(text, origin, None)
+    }
+
+    /// [`Problem::from_toml_str`] with the matrix files (`{ file = "A.mtx" }`) read relative to
+    /// `base` (the problem file's directory).
+    pub fn from_toml_str_in(
+        text: &str,
+        origin: &str,
+        base: Option<&Path>,
+    ) -> Result<Problem, ModelError> {
+        let table = parse_table(text, origin)?;
+        Problem::from_table(&table, origin, base)
+    }
+
+    /// A problem from a parsed problem-file table (matrix files relative to `base`).
+    pub(super) fn from_table(
+        table: &Table,
+        origin: &str,
+        base: Option<&Path>,
+    ) -> Result<Problem, ModelError> {
+        let p = Parser { file: origin, base };
+        p.check_keys(table, "")?;
         let name = match table.get("name") {
             None => None,
             Some(Value::String(s)) => Some(s.clone()),
             Some(other) => return Err(p.wrong_type("name", "a string", other)),
         };
 
-        let plant = p.required_table(&table, "plant")?;
+        let plant = p.required_table(table, "plant")?;
         p.check_keys(plant, "plant")?;
         let a = p.matrix(p.required(plant, "plant", "A", "")?, "plant.A")?;
         let b = p.matrix(p.required(plant, "plant", "B", "")?, "plant.B")?;
@@ -56,7 +68,7 @@ impl Problem {
             Some(dt) => TimeDomain::Discrete { dt },
         };
 
-        let adversary = p.required_table(&table, "adversary")?;
+        let adversary = p.required_table(table, "adversary")?;
         p.check_keys(adversary, "adversary")?;
         let c = match (adversary.get("C"), adversary.get("states")) {
             (Some(_), Some(_)) => {
@@ -79,21 +91,27 @@ impl Problem {
             }
         };
 
-        let weights = p.required_table(&table, "weights")?;
+        let weights = p.required_table(table, "weights")?;
         p.check_keys(weights, "weights")?;
-        let q = p.weight(weights, "Q", n, "n", "states")?;
+        let q = match p.factor(weights, "Q", n)? {
+            Some(cq) => crate::linalg::symmetrize(&(cq.transpose() * &cq)),
+            None => p.weight(weights, "Q", n, "n", "states")?,
+        };
         let r = p.weight(weights, "R", m, "m", "inputs")?;
-        let v = p.weight(weights, "V", n, "n", "states")?;
+        let (v, v_semidefinite) = match p.factor(weights, "V", n)? {
+            Some(e) => (crate::linalg::symmetrize(&(&e * e.transpose())), true),
+            None => (p.weight(weights, "V", n, "n", "states")?, false),
+        };
         let cross = weights
             .get("N")
             .map(|nv| p.matrix(nv, "weights.N"))
             .transpose()?;
 
-        let design = match p.optional_table(&table, "design")? {
+        let design = match p.optional_table(table, "design")? {
             None => DesignDefaults::default(),
             Some(t) => p.design(t)?,
         };
-        let simulation = match p.optional_table(&table, "simulation")? {
+        let simulation = match p.optional_table(table, "simulation")? {
             None => SimulationDefaults::default(),
             Some(t) => p.simulation(t)?,
         };
@@ -110,6 +128,7 @@ impl Problem {
             simulation,
             time_domain,
             cross,
+            v_semidefinite,
         )
     }
 
@@ -146,8 +165,13 @@ impl Problem {
         write_matrix(&mut s, "Q", &self.q);
         s.push_str("# Input weight R (m x m, PD).\n");
         write_matrix(&mut s, "R", &self.r);
-        s.push_str("# Covariance V of x(0) (n x n, PD).\n");
-        write_matrix(&mut s, "V", &self.v);
+        if self.v_semidefinite {
+            s.push_str("# Factor E of the covariance V = EE' of x(0) (n x r, V only PSD).\n");
+            write_matrix(&mut s, "V_factor", &super::sparse::psd_factor(&self.v));
+        } else {
+            s.push_str("# Covariance V of x(0) (n x n, PD).\n");
+            write_matrix(&mut s, "V", &self.v);
+        }
         if let Some(nw) = &self.cross {
             s.push_str("# Cross weight N (n x m) of the stage cost x'Qx + 2x'Nu + u'Ru.\n");
             write_matrix(&mut s, "N", nw);
@@ -192,18 +216,33 @@ impl Problem {
 // Parsing (TOML values -> matrices), with errors naming file and key.
 
 /// A weight as written: a multiple of the identity, a diagonal, or a full matrix.
-enum WeightSpec {
+pub(super) enum WeightSpec {
     Scalar(f64),
     Diagonal(Vec<f64>),
     Full(Mat),
 }
 
-struct Parser<'a> {
-    file: &'a str,
+pub(super) struct Parser<'a> {
+    pub(super) file: &'a str,
+    /// Directory of the problem file: matrix files are relative to it.
+    pub(super) base: Option<&'a Path>,
+}
+
+/// Parse problem-file text as a TOML table (syntax errors with line and column).
+pub(super) fn parse_table(text: &str, origin: &str) -> Result<Table, ModelError> {
+    text.parse::<Table>().map_err(|e| {
+        let (line, column) = e.span().map_or((0, 0), |s| line_column(text, s.start));
+        ModelError::Syntax {
+            file: origin.to_string(),
+            line,
+            column,
+            message: one_line(e.message()),
+        }
+    })
 }
 
 impl Parser<'_> {
-    fn wrong_type(&self, key: &str, expected: &str, found: &Value) -> ModelError {
+    pub(super) fn wrong_type(&self, key: &str, expected: &str, found: &Value) -> ModelError {
         ModelError::WrongType {
             file: self.file.to_string(),
             key: key.to_string(),
@@ -213,7 +252,7 @@ impl Parser<'_> {
     }
 
     /// Reject keys of `t` (the table `prefix`) that [`TABLE_KEYS`] does not list.
-    fn check_keys(&self, t: &Table, prefix: &str) -> Result<(), ModelError> {
+    pub(super) fn check_keys(&self, t: &Table, prefix: &str) -> Result<(), ModelError> {
         let allowed: &[&str] = TABLE_KEYS
             .iter()
             .find(|(name, _)| *name == prefix)
@@ -233,7 +272,7 @@ impl Parser<'_> {
         Ok(())
     }
 
-    fn required<'t>(
+    pub(super) fn required<'t>(
         &self,
         t: &'t Table,
         prefix: &str,
@@ -247,7 +286,11 @@ impl Parser<'_> {
         })
     }
 
-    fn required_table<'t>(&self, t: &'t Table, key: &str) -> Result<&'t Table, ModelError> {
+    pub(super) fn required_table<'t>(
+        &self,
+        t: &'t Table,
+        key: &str,
+    ) -> Result<&'t Table, ModelError> {
         let hint = format!(" (add a [{key}] table)");
         match self.required(t, "", key, &hint)? {
             Value::Table(inner) => Ok(inner),
@@ -255,7 +298,11 @@ impl Parser<'_> {
         }
     }
 
-    fn optional_table<'t>(&self, t: &'t Table, key: &str) -> Result<Option<&'t Table>, ModelError> {
+    pub(super) fn optional_table<'t>(
+        &self,
+        t: &'t Table,
+        key: &str,
+    ) -> Result<Option<&'t Table>, ModelError> {
         match t.get(key) {
             None => Ok(None),
             Some(Value::Table(inner)) => Ok(Some(inner)),
@@ -263,9 +310,84 @@ impl Parser<'_> {
         }
     }
 
-    /// A matrix written as a list of rows.
-    fn matrix(&self, v: &Value, key: &str) -> Result<Mat, ModelError> {
-        const EXPECTED: &str = "a matrix written as a list of rows, e.g. [[1.0, 0.0], [0.0, 1.0]]";
+    /// The path of a matrix given as `{ file = "..." }` (relative to the problem file's
+    /// directory), or `None` when `v` is not a table.
+    pub(super) fn matrix_path(
+        &self,
+        v: &Value,
+        key: &str,
+    ) -> Result<Option<std::path::PathBuf>, ModelError> {
+        let Value::Table(t) = v else { return Ok(None) };
+        for k in t.keys() {
+            if k != "file" {
+                return Err(ModelError::UnknownKey {
+                    file: self.file.to_string(),
+                    key: format!("{key}.{}", k.escape_debug()),
+                    allowed: "file".into(),
+                    hint: " (a matrix file is written `{ file = \"A.mtx\" }`)".into(),
+                });
+            }
+        }
+        let f = match t.get("file") {
+            Some(Value::String(f)) => f,
+            Some(other) => return Err(self.wrong_type(&format!("{key}.file"), "a string", other)),
+            None => {
+                return Err(ModelError::MissingKey {
+                    file: self.file.to_string(),
+                    key: format!("{key}.file"),
+                    hint: " (a matrix file is written `{ file = \"A.mtx\" }`)".into(),
+                });
+            }
+        };
+        let rel = Path::new(f);
+        Ok(Some(match self.base {
+            Some(b) if rel.is_relative() => b.join(rel),
+            _ => rel.to_path_buf(),
+        }))
+    }
+
+    /// A Matrix Market file (either format), read as the lowrank reader does.
+    pub(super) fn read_mtx(
+        &self,
+        path: &Path,
+        key: &str,
+    ) -> Result<crate::lowrank::mtx::MtxMatrix, ModelError> {
+        crate::lowrank::mtx::read(path).map_err(|e| ModelError::MatrixFile {
+            file: self.file.to_string(),
+            key: key.to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    /// A matrix written as a list of rows, or `{ file = "M.mtx" }` (Matrix Market, either
+    /// format; a coordinate file is filled in, up to [`super::DENSE_MAX_N`] rows or columns).
+    pub(super) fn matrix(&self, v: &Value, key: &str) -> Result<Mat, ModelError> {
+        const EXPECTED: &str = "a matrix written as a list of rows, e.g. [[1.0, 0.0], [0.0, 1.0]], \
+                                or a Matrix Market file, { file = \"M.mtx\" }";
+        if let Some(path) = self.matrix_path(v, key)? {
+            return match self.read_mtx(&path, key)? {
+                crate::lowrank::mtx::MtxMatrix::Dense(m) => Ok(m),
+                crate::lowrank::mtx::MtxMatrix::Sparse(a) => {
+                    let big = a.nrows().max(a.ncols());
+                    if big > super::DENSE_MAX_N {
+                        return Err(ModelError::InvalidValue {
+                            file: self.file.to_string(),
+                            key: key.to_string(),
+                            message: format!(
+                                "{}: a {} x {} matrix is too large for the dense solvers \
+                                 (at most {} rows and columns); only `advobs design` and \
+                                 `advobs lqr` handle sparse problems at this size",
+                                path.display(),
+                                a.nrows(),
+                                a.ncols(),
+                                super::DENSE_MAX_N
+                            ),
+                        });
+                    }
+                    Ok(crate::lowrank::sparse::to_dense(&a))
+                }
+            };
+        }
         let Value::Array(rows) = v else {
             return Err(self.wrong_type(key, EXPECTED, v));
         };
@@ -318,7 +440,7 @@ impl Parser<'_> {
     }
 
     /// A flat list of numbers (`x0`, `observer_poles`, a diagonal).
-    fn list(&self, v: &Value, key: &str) -> Result<Vec<f64>, ModelError> {
+    pub(super) fn list(&self, v: &Value, key: &str) -> Result<Vec<f64>, ModelError> {
         let Value::Array(items) = v else {
             return Err(self.wrong_type(key, "a list of numbers", v));
         };
@@ -340,7 +462,7 @@ impl Parser<'_> {
             .collect()
     }
 
-    fn empty(&self, key: &str) -> ModelError {
+    pub(super) fn empty(&self, key: &str) -> ModelError {
         ModelError::Empty {
             file: self.file.to_string(),
             key: key.to_string(),
@@ -348,7 +470,7 @@ impl Parser<'_> {
     }
 
     /// `states = [i, j, ...]` (1-based) -> the selector matrix with rows `e_i'`.
-    fn states(&self, v: &Value, n: usize) -> Result<Mat, ModelError> {
+    pub(super) fn states(&self, v: &Value, n: usize) -> Result<Mat, ModelError> {
         let key = "adversary.states";
         let Value::Array(items) = v else {
             return Err(self.wrong_type(key, "a list of 1-based state indices", v));
@@ -384,9 +506,60 @@ impl Parser<'_> {
         }))
     }
 
-    fn weight_spec(&self, v: &Value, key: &str) -> Result<WeightSpec, ModelError> {
+    /// `weights.<name>_factor` (`Cq` with `n` columns for `Q = Cq'Cq`, `E` with `n` rows for
+    /// `V = EE'`), inline or a file; `None` when absent. Giving both `<name>` and
+    /// `<name>_factor` is an error.
+    pub(super) fn factor(
+        &self,
+        t: &Table,
+        name: &str,
+        n: usize,
+    ) -> Result<Option<Mat>, ModelError> {
+        let key = format!("{name}_factor");
+        let Some(v) = t.get(&key) else {
+            return Ok(None);
+        };
+        if t.contains_key(name) {
+            return Err(ModelError::Conflict {
+                file: self.file.to_string(),
+                key: "weights".into(),
+                message: format!("give exactly one of `{name}` and `{key}`, not both"),
+            });
+        }
+        let full = format!("weights.{key}");
+        let m = self.matrix(v, &full)?;
+        check_entries(self.file, &m, &full)?;
+        let (ok, expected, reason) = if name == "Q" {
+            (
+                m.ncols() == n,
+                format!("{n} columns"),
+                format!("Cq with Q = Cq'Cq has one column per state; A is {n} x {n}"),
+            )
+        } else {
+            (
+                m.nrows() == n,
+                format!("{n} rows"),
+                format!("E with V = EE' has one row per state; A is {n} x {n}"),
+            )
+        };
+        if !ok {
+            return Err(ModelError::Dimension {
+                file: self.file.to_string(),
+                key: full,
+                expected,
+                got: format!("{} x {}", m.nrows(), m.ncols()),
+                reason,
+            });
+        }
+        Ok(Some(m))
+    }
+
+    pub(super) fn weight_spec(&self, v: &Value, key: &str) -> Result<WeightSpec, ModelError> {
         if let Some(x) = number(v) {
             return Ok(WeightSpec::Scalar(x));
+        }
+        if matches!(v, Value::Table(_)) {
+            return Ok(WeightSpec::Full(self.matrix(v, key)?));
         }
         match v {
             Value::Array(items) if items.is_empty() => Err(self.empty(key)),
@@ -409,7 +582,7 @@ impl Parser<'_> {
     }
 
     /// `weights.<name>`, expanded to `dim x dim` (`what` is "n" or "m", `unit` "states"/"inputs").
-    fn weight(
+    pub(super) fn weight(
         &self,
         t: &Table,
         name: &str,
@@ -418,7 +591,12 @@ impl Parser<'_> {
         unit: &str,
     ) -> Result<Mat, ModelError> {
         let key = format!("weights.{name}");
-        let v = self.required(t, "weights", name, "")?;
+        let hint = if name == "R" {
+            String::new()
+        } else {
+            format!(" (or `{name}_factor`)")
+        };
+        let v = self.required(t, "weights", name, &hint)?;
         Ok(match self.weight_spec(v, &key)? {
             WeightSpec::Scalar(x) => Mat::identity(dim, dim) * x,
             WeightSpec::Diagonal(d) => {
@@ -454,7 +632,7 @@ impl Parser<'_> {
         }
     }
 
-    fn design(&self, t: &Table) -> Result<DesignDefaults, ModelError> {
+    pub(super) fn design(&self, t: &Table) -> Result<DesignDefaults, ModelError> {
         self.check_keys(t, "design")?;
         let max_iterations = match self.integer(t, "design", "max_iterations")? {
             None => None,
@@ -475,7 +653,7 @@ impl Parser<'_> {
         })
     }
 
-    fn simulation(&self, t: &Table) -> Result<SimulationDefaults, ModelError> {
+    pub(super) fn simulation(&self, t: &Table) -> Result<SimulationDefaults, ModelError> {
         self.check_keys(t, "simulation")?;
         let seed = match self.integer(t, "simulation", "seed")? {
             None => None,
@@ -539,7 +717,7 @@ const TABLE_KEYS: [(&str, &[&str]); 6] = [
     ),
     ("plant", &["A", "B", "dt"]),
     ("adversary", &["C", "states"]),
-    ("weights", &["Q", "R", "V", "N"]),
+    ("weights", &["Q", "R", "V", "N", "Q_factor", "V_factor"]),
     ("design", &["lambda", "epsilon", "delta", "max_iterations"]),
     ("simulation", &["x0", "observer_poles", "t_end", "seed"]),
 ];

@@ -22,6 +22,7 @@ pub(super) fn validate(
     simulation: SimulationDefaults,
     time_domain: TimeDomain,
     cross: Option<Mat>,
+    v_semidefinite: bool,
 ) -> Result<Problem, ModelError> {
     for (m, key) in [
         (&a, "plant.A"),
@@ -60,7 +61,12 @@ pub(super) fn validate(
     let v = symmetric(file, v, "weights.V")?;
     check_psd(file, &q, "weights.Q")?;
     check_pd(file, &r, "weights.R")?;
-    check_pd(file, &v, "weights.V")?;
+    if v_semidefinite {
+        // V = EE' from weights.V_factor: positive semidefinite is enough for Problem 1.
+        check_psd(file, &v, "weights.V")?;
+    } else {
+        check_pd(file, &v, "weights.V")?;
+    }
     check_design(file, &design)?;
     check_simulation(file, &simulation, n)?;
     if let TimeDomain::Discrete { dt } = time_domain {
@@ -85,6 +91,7 @@ pub(super) fn validate(
         controllability,
         time_domain,
         cross,
+        v_semidefinite,
     })
 }
 
@@ -191,7 +198,7 @@ fn dim(file: &str, key: &str, expected: String, got: &Mat, reason: String) -> Mo
 }
 
 /// Symmetric to [`SYMMETRY_TOL`] relative to `max|M|`; returns `(M + M') / 2`.
-fn symmetric(file: &str, m: Mat, key: &str) -> Result<Mat, ModelError> {
+pub(super) fn symmetric(file: &str, m: Mat, key: &str) -> Result<Mat, ModelError> {
     let scale = m.amax();
     let tol = SYMMETRY_TOL * scale;
     for i in 0..m.nrows() {
@@ -227,7 +234,7 @@ fn check_psd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
     Ok(())
 }
 
-fn check_pd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
+pub(super) fn check_pd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
     let ev = linalg::sym_eigenvalues(m);
     let (max, min) = (
         ev.first().copied().unwrap_or(0.0),
@@ -244,7 +251,7 @@ fn check_pd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
     Ok(())
 }
 
-fn check_design(file: &str, d: &DesignDefaults) -> Result<(), ModelError> {
+pub(super) fn check_design(file: &str, d: &DesignDefaults) -> Result<(), ModelError> {
     for (key, v) in [
         ("design.lambda", d.lambda),
         ("design.epsilon", d.epsilon),
@@ -319,7 +326,7 @@ pub(super) fn check_simulation(
 
 /// PBH test: reject unstable uncontrollable modes (`Re >= 0`, or `|l| >= 1` in discrete
 /// time), record stable ones (Assumption 1).
-fn controllability(
+pub(super) fn controllability(
     file: &str,
     a: &Mat,
     b: &Mat,

@@ -92,6 +92,7 @@ pub fn method_label(m: Method) -> &'static str {
         Method::Sdp => "Algorithm 1, SDP",
         Method::Ccp => "Algorithm 2, CCP",
         Method::Gradient => "gradient method",
+        Method::DualLowRank => "dual method, low-rank",
     }
 }
 
