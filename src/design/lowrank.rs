@@ -185,6 +185,8 @@ pub struct LowRankMetrics {
     pub closed_loop_eigenvalues: Option<Vec<[f64; 2]>>,
     /// Residuals, ranks and iterations of the low-rank solves.
     pub evidence: LowRankGainEvidence,
+    /// Always continuous time (the low-rank setting).
+    pub time_domain: crate::model::TimeDomain,
     /// `"sparse"`: the storage the problem was solved in.
     pub storage: &'static str,
     /// Number of states.
@@ -313,6 +315,7 @@ impl LowRankResult {
                 gramian_eigenvalues: d.gramian_eigenvalues,
                 closed_loop_eigenvalues: None,
                 evidence: LowRankGainEvidence::of(d.evidence),
+                time_domain: crate::model::TimeDomain::Continuous,
                 storage: "sparse",
                 n,
             },
@@ -376,6 +379,7 @@ pub fn lqr_sparse(problem: &LowRankProblem) -> Result<LowRankMetrics, DesignErro
         gramian_eigenvalues: g.gramian_eigenvalues,
         closed_loop_eigenvalues: None,
         evidence: LowRankGainEvidence::of(ev),
+        time_domain: crate::model::TimeDomain::Continuous,
         storage: "sparse",
         n: problem.n(),
     })
