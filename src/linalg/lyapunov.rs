@@ -25,6 +25,9 @@
 //! Gramian) pay for it once.
 
 use super::dense::{as_faer, from_faer};
+use super::schur::{
+    RealSchur, axpy, block_eigenvalues, blocks, diag_block, kron_system, real_schur, solve_pivoted,
+};
 use super::{LinalgError, check_finite, check_square};
 use crate::Mat;
 use std::sync::{Arc, OnceLock};
@@ -103,12 +106,6 @@ pub struct LyapunovSolver {
 struct SignIterates {
     /// `(c_k, A_k^-1)` of every Newton step.
     steps: Vec<(f64, faer::Mat<f64>)>,
-}
-
-#[derive(Debug)]
-struct RealSchur {
-    u: Mat,
-    t: Mat,
 }
 
 impl LyapunovSolver {
@@ -193,7 +190,7 @@ impl LyapunovSolver {
         }
         // Below SIGN_MIN_N: the Schur form, or the sign function when nalgebra's Francis QR
         // does not converge (it fails on Penzl's heat closed loops at n = 100) and A is Hurwitz.
-        let RealSchur { u, t } = match real_schur(a) {
+        let RealSchur { u, t } = match real_schur(a, "real Schur decomposition") {
             Ok(s) => s,
             Err(e) => {
                 return sign_iterates(a).map(|s| sign_pair(Arc::new(s))).ok_or(e);
@@ -266,7 +263,7 @@ impl LyapunovSolver {
 
     fn schur(&self) -> Result<&RealSchur, LinalgError> {
         self.schur
-            .get_or_init(|| real_schur(&self.a))
+            .get_or_init(|| real_schur(&self.a, "real Schur decomposition"))
             .as_ref()
             .map_err(Clone::clone)
     }
@@ -491,78 +488,12 @@ fn sign_iterates(a: &Mat) -> Option<SignIterates> {
     None
 }
 
-/// The real Schur form `A = U T U'` by nalgebra's Francis QR; when that does not converge (it
-/// fails on Penzl's heat matrix at `n = 144`, whose spectrum is highly degenerate) and `A` is
-/// exactly symmetric, by faer's symmetric eigendecomposition (`T` diagonal, a valid real Schur
-/// form). A non-symmetric `A` on which nalgebra fails stays an error.
-fn real_schur(a: &Mat) -> Result<RealSchur, LinalgError> {
-    let n = a.nrows();
-    let cap = 100 * n.max(10);
-    if let Some(schur) = a.clone().try_schur(f64::EPSILON, cap) {
-        let (u, t) = schur.unpack();
-        return Ok(RealSchur { u, t });
-    }
-    let not_converged = LinalgError::NotConverged {
-        what: "real Schur decomposition",
-        iterations: cap,
-    };
-    if !(0..n).all(|i| (0..i).all(|j| a[(i, j)] == a[(j, i)])) {
-        return Err(not_converged);
-    }
-    use super::dense::{as_faer, from_faer};
-    let eig = as_faer(a)
-        .self_adjoint_eigen(faer::Side::Lower)
-        .map_err(|_| not_converged.clone())?;
-    let lambda = eig.S().column_vector();
-    if (0..n).any(|i| !lambda[i].is_finite()) {
-        return Err(not_converged);
-    }
-    let t = Mat::from_fn(n, n, |i, j| if i == j { lambda[i] } else { 0.0 });
-    Ok(RealSchur {
-        u: from_faer(eig.U()),
-        t,
-    })
-}
-
-/// Diagonal blocks `(start, size)` of a real quasi-upper-triangular matrix.
-fn blocks(t: &Mat) -> Vec<(usize, usize)> {
-    let n = t.nrows();
-    let mut out = Vec::with_capacity(n);
-    let mut i = 0;
-    while i < n {
-        if i + 1 < n && t[(i + 1, i)] != 0.0 {
-            out.push((i, 2));
-            i += 2;
-        } else {
-            out.push((i, 1));
-            i += 1;
-        }
-    }
-    out
-}
-
 /// Largest real part of the eigenvalues of a real quasi-upper-triangular matrix.
 fn max_real_quasi_triangular(t: &Mat) -> f64 {
-    blocks(t)
+    block_eigenvalues(t)
         .iter()
-        .map(|&(i, s)| {
-            if s == 1 {
-                t[(i, i)]
-            } else {
-                let (a, b, c, d) = (t[(i, i)], t[(i, i + 1)], t[(i + 1, i)], t[(i + 1, i + 1)]);
-                let disc = (a - d) * (a - d) + 4.0 * b * c;
-                0.5 * (a + d) + 0.5 * disc.max(0.0).sqrt()
-            }
-        })
+        .map(|e| e.0)
         .fold(f64::NEG_INFINITY, f64::max)
-}
-
-/// `y += alpha x`.
-#[inline]
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
 }
 
 /// Solve `T Y + Y T' + F = 0` for quasi-upper-triangular `T`, working on the column-major
@@ -650,18 +581,6 @@ fn solve_quasi_triangular_sym(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
     Ok(Mat::from_vec(n, n, y))
 }
 
-/// The diagonal block of `T` at `i0` (order `si <= 2`), row-major as `[t00, t01, t10, t11]`.
-#[inline]
-fn diag_block(ts: &[f64], n: usize, i0: usize, si: usize) -> [f64; 4] {
-    let at = |i: usize, j: usize| if si == 2 { ts[i + j * n] } else { 0.0 };
-    [
-        ts[i0 + i0 * n],
-        at(i0, i0 + 1),
-        at(i0 + 1, i0),
-        at(i0 + 1, i0 + 1),
-    ]
-}
-
 /// `T Z + Z Tjj' = rhs` for the column block `cols` (`sj` columns of length `n`, overwritten by
 /// `Z`) by back substitution over the row blocks `bl` (last first) of quasi-triangular `T`.
 fn back_substitute(
@@ -723,68 +642,15 @@ fn small_sylvester(
         r[0] /= d;
         return Ok(());
     }
-    let k = si * sj;
-    let mut m = [[0.0f64; 4]; 4];
-    for b in 0..sj {
-        for a in 0..sj {
-            for i in 0..si {
-                for j in 0..si {
-                    let mut v = 0.0;
-                    if a == b {
-                        v += tii[i * 2 + j];
-                    }
-                    if i == j {
-                        v += tjj[b * 2 + a];
-                    }
-                    m[b * si + i][a * si + j] = v;
-                }
-            }
-        }
+    // Row (b, i), column (a, j): delta_ab Tii(i, j) + delta_ij Tjj(b, a).
+    let m = kron_system(tii, si, tjj, sj, |tij, tba, ab, ij| {
+        f64::from(u8::from(ab)) * tij + f64::from(u8::from(ij)) * tba
+    });
+    if solve_pivoted(m, si * sj, r, tol) {
+        Ok(())
+    } else {
+        Err(LinalgError::LyapunovSingular)
     }
-    let mut perm = [0usize, 1, 2, 3];
-    for p in 0..k {
-        let (mut pi, mut pj, mut best) = (p, p, -1.0);
-        for (i, row) in m.iter().enumerate().take(k).skip(p) {
-            for (j, v) in row.iter().enumerate().take(k).skip(p) {
-                if v.abs() > best {
-                    (pi, pj, best) = (i, j, v.abs());
-                }
-            }
-        }
-        if best <= tol {
-            return Err(LinalgError::LyapunovSingular);
-        }
-        m.swap(p, pi);
-        r.swap(p, pi);
-        if pj != p {
-            for row in m.iter_mut() {
-                row.swap(p, pj);
-            }
-            perm.swap(p, pj);
-        }
-        for i in p + 1..k {
-            let l = m[i][p] / m[p][p];
-            if l != 0.0 {
-                let (top, rest) = m.split_at_mut(i);
-                for (x, y) in rest[0][p..k].iter_mut().zip(&top[p][p..k]) {
-                    *x -= l * y;
-                }
-                r[i] -= l * r[p];
-            }
-        }
-    }
-    let mut z = [0.0; 4];
-    for p in (0..k).rev() {
-        let mut s = r[p];
-        for j in p + 1..k {
-            s -= m[p][j] * z[j];
-        }
-        z[p] = s / m[p][p];
-    }
-    for p in 0..k {
-        r[perm[p]] = z[p];
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -924,7 +790,7 @@ mod tests {
                     + if i == j + 1 { 1.5 } else { 0.0 }
                     - if j == i + 1 { 1.5 } else { 0.0 }
             });
-            let RealSchur { t, .. } = real_schur(&a).unwrap();
+            let RealSchur { t, .. } = real_schur(&a, "test").unwrap();
             pairs += blocks(&t).iter().filter(|&&(_, s)| s == 2).count();
             let g = Mat::from_fn(n, n, |i, j| ((i * 3 + j * 5) % 7) as f64 - 3.0);
             let f = &g + g.transpose();

@@ -18,6 +18,7 @@ pub mod lyapunov;
 pub mod pbh;
 pub mod psd;
 pub mod riccati;
+pub(crate) mod schur;
 pub mod stein;
 
 pub use care_cross::care_cross;

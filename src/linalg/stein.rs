@@ -29,6 +29,9 @@
 //! doublings and is not backward stable; it does not beat the Schur route below n ~ 1000 for
 //! spectral radii near 1).
 
+use super::schur::{
+    RealSchur, axpy, block_eigenvalues, blocks, diag_block, kron_system, real_schur, solve_pivoted,
+};
 use super::{LinalgError, check_finite, check_square};
 use crate::Mat;
 
@@ -129,15 +132,7 @@ impl SteinSolver {
                 t: Mat::zeros(0, 0),
             });
         }
-        let cap = 100 * n.max(10);
-        let schur = m
-            .clone()
-            .try_schur(f64::EPSILON, cap)
-            .ok_or(LinalgError::NotConverged {
-                what: "real Schur decomposition (Stein)",
-                iterations: cap,
-            })?;
-        let (u, t) = schur.unpack();
+        let RealSchur { u, t } = real_schur(&m, "real Schur decomposition (Stein)")?;
         Ok(Self { m, u, t })
     }
 
@@ -198,63 +193,12 @@ fn check_input(m: &Mat) -> Result<(), LinalgError> {
     check_finite(m, "M (Stein)")
 }
 
-/// Diagonal blocks `(start, size)` of a real quasi-upper-triangular matrix.
-fn blocks(t: &Mat) -> Vec<(usize, usize)> {
-    let n = t.nrows();
-    let mut out = Vec::with_capacity(n);
-    let mut i = 0;
-    while i < n {
-        if i + 1 < n && t[(i + 1, i)] != 0.0 {
-            out.push((i, 2));
-            i += 2;
-        } else {
-            out.push((i, 1));
-            i += 1;
-        }
-    }
-    out
-}
-
 /// Largest eigenvalue modulus of a real quasi-upper-triangular matrix (0 when empty).
 fn spectral_radius_quasi_triangular(t: &Mat) -> f64 {
-    blocks(t)
+    block_eigenvalues(t)
         .iter()
-        .map(|&(i, s)| {
-            if s == 1 {
-                t[(i, i)].abs()
-            } else {
-                let (a, b, c, d) = (t[(i, i)], t[(i, i + 1)], t[(i + 1, i)], t[(i + 1, i + 1)]);
-                let disc = (a - d) * (a - d) + 4.0 * b * c;
-                if disc < 0.0 {
-                    // Complex pair: |l|^2 = det.
-                    (a * d - b * c).abs().sqrt()
-                } else {
-                    let h = 0.5 * disc.sqrt();
-                    (0.5 * (a + d) + h).abs().max((0.5 * (a + d) - h).abs())
-                }
-            }
-        })
+        .map(|&(re, im)| re.hypot(im))
         .fold(0.0, f64::max)
-}
-
-/// `y += alpha x`.
-#[inline]
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += alpha * xi;
-    }
-}
-
-/// The diagonal block of `T` at `i0` (order `si <= 2`), row-major as `[t00, t01, t10, t11]`.
-#[inline]
-fn diag_block(ts: &[f64], n: usize, i0: usize, si: usize) -> [f64; 4] {
-    let at = |i: usize, j: usize| if si == 2 { ts[i + j * n] } else { 0.0 };
-    [
-        ts[i0 + i0 * n],
-        at(i0, i0 + 1),
-        at(i0 + 1, i0),
-        at(i0 + 1, i0 + 1),
-    ]
 }
 
 /// Solve `T Y T' - Y + F = 0` for quasi-upper-triangular `T` on the column-major storage (module
@@ -364,66 +308,15 @@ fn small_stein(
         r[0] /= d;
         return Ok(());
     }
-    let k = si * sj;
-    let mut m = [[0.0f64; 4]; 4];
     // Row (b, i) <-> Z(i, b); column (a, j) <-> Z(j, a): Tjj(b, a) Tii(i, j) - delta.
-    for b in 0..sj {
-        for a in 0..sj {
-            for i in 0..si {
-                for j in 0..si {
-                    let mut v = tjj[b * 2 + a] * tii[i * 2 + j];
-                    if a == b && i == j {
-                        v -= 1.0;
-                    }
-                    m[b * si + i][a * si + j] = v;
-                }
-            }
-        }
+    let m = kron_system(tii, si, tjj, sj, |tij, tba, ab, ij| {
+        tba * tij - f64::from(u8::from(ab && ij))
+    });
+    if solve_pivoted(m, si * sj, r, tol) {
+        Ok(())
+    } else {
+        Err(LinalgError::SteinSingular)
     }
-    let mut perm = [0usize, 1, 2, 3];
-    for p in 0..k {
-        let (mut pi, mut pj, mut best) = (p, p, -1.0);
-        for (i, row) in m.iter().enumerate().take(k).skip(p) {
-            for (j, v) in row.iter().enumerate().take(k).skip(p) {
-                if v.abs() > best {
-                    (pi, pj, best) = (i, j, v.abs());
-                }
-            }
-        }
-        if !(best > tol) {
-            return Err(LinalgError::SteinSingular);
-        }
-        m.swap(p, pi);
-        r.swap(p, pi);
-        if pj != p {
-            for row in m.iter_mut() {
-                row.swap(p, pj);
-            }
-            perm.swap(p, pj);
-        }
-        for i in p + 1..k {
-            let l = m[i][p] / m[p][p];
-            if l != 0.0 {
-                let (top, rest) = m.split_at_mut(i);
-                for (x, y) in rest[0][p..k].iter_mut().zip(&top[p][p..k]) {
-                    *x -= l * y;
-                }
-                r[i] -= l * r[p];
-            }
-        }
-    }
-    let mut z = [0.0; 4];
-    for p in (0..k).rev() {
-        let mut s = r[p];
-        for j in p + 1..k {
-            s -= m[p][j] * z[j];
-        }
-        z[p] = s / m[p][p];
-    }
-    for p in 0..k {
-        r[perm[p]] = z[p];
-    }
-    Ok(())
 }
 
 #[cfg(test)]
