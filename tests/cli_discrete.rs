@@ -234,24 +234,37 @@ fn methods_and_commands_not_available_in_discrete_time_are_input_errors() {
             &d,
             "--objective",
             "trace-inverse",
-            "--lambda",
-            "0.1",
-        ],
-        &["--method", "ccp", "not available for a discrete-time plant"],
-    );
-    exit2(
-        &[
-            "design",
-            &d,
-            "--objective",
-            "trace-inverse",
             "--method",
-            "gradient",
+            "ccp",
             "--lambda",
             "0.1",
         ],
-        &["gradient", "not available for a discrete-time plant"],
+        &[
+            "--method",
+            "ccp",
+            "not available for a discrete-time plant",
+            "--method gradient",
+        ],
     );
+    // Problem 2's default method in discrete time is the gradient method.
+    let out = run(&[
+        "design",
+        &d,
+        "--objective",
+        "trace-inverse",
+        "--lambda",
+        "0.1",
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["method"], "gradient");
+    assert_eq!(v["time_domain"], "discrete");
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().to_string_lossy().into_owned();
     exit2(

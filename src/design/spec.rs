@@ -247,17 +247,16 @@ pub fn solve_with(
     }
     let lambda = spec.absolute_lambda(nominal.cost)?;
     if problem.is_discrete() {
-        return match spec.method() {
-            Method::Dual => {
-                super::discrete::solve_dual(problem, nominal, lambda, &spec.dual_settings())
-            }
+        let method = discrete_method(spec);
+        check_available(problem, method)?;
+        return match method {
             Method::Sdp => {
                 super::discrete::solve_sdp(problem, nominal, lambda, &spec.sdp_settings())
             }
-            method => Err(DesignError::NotInDiscreteTime {
-                method,
-                available: "--objective trace (Problem 1, methods dual and sdp)",
-            }),
+            Method::Gradient => {
+                super::discrete_gradient::solve(problem, nominal, lambda, &spec.gradient_settings())
+            }
+            _ => super::discrete::solve_dual(problem, nominal, lambda, &spec.dual_settings()),
         };
     }
     match spec.method() {
@@ -276,15 +275,25 @@ pub fn solve_with(
 }
 
 /// Whether `method` can solve `problem` in its time domain: every method in continuous time;
-/// the dual search and the SDP (Problem 1) for a discrete plant
-/// ([`DesignError::NotInDiscreteTime`] otherwise, an input error).
+/// the dual search and the SDP (Problem 1) and the gradient method (Problem 2) for a discrete
+/// plant ([`DesignError::NotInDiscreteTime`] for the CCP, an input error).
 pub fn check_available(problem: &Problem, method: Method) -> Result<(), DesignError> {
     match (problem.is_discrete(), method) {
-        (false, _) | (true, Method::Dual | Method::Sdp) => Ok(()),
+        (false, _) | (true, Method::Dual | Method::Sdp | Method::Gradient) => Ok(()),
         (true, method) => Err(DesignError::NotInDiscreteTime {
             method,
-            available: "--objective trace (Problem 1, methods dual and sdp)",
+            available: "--method gradient for Problem 2 (dual or sdp for Problem 1)",
         }),
+    }
+}
+
+/// The method a discrete problem runs: the one asked for, else the dual search for Problem 1
+/// and the gradient method for Problem 2 (Algorithm 2 is not available in discrete time).
+fn discrete_method(spec: &DesignSpec) -> Method {
+    match (spec.method, spec.objective) {
+        (Some(m), _) => m,
+        (None, Objective::Trace) => Method::Dual,
+        (None, Objective::TraceInverse) => Method::Gradient,
     }
 }
 
