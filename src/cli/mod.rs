@@ -16,7 +16,7 @@ pub mod reproduce;
 pub mod simulate;
 pub mod sweep;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use std::process::ExitCode;
 
 const EXIT_CODES: &str = "\
@@ -137,7 +137,26 @@ pub fn run(cli: Cli) -> Result<Outcome, CliError> {
 
 /// Entry point of the binary: parse arguments, run, map the outcome to an exit code.
 pub fn main() -> ExitCode {
-    let cli = Cli::parse();
+    // A negative number after a flag is that flag's value (`--lambda -1` as `--lambda=-1`), so
+    // it reaches the flag's own range check instead of clap's "unexpected argument". Real-valued
+    // flags take any hyphenated token (clap's number test rejects `-1e-4`); the float parser
+    // then names a non-number.
+    let real = clap::builder::ValueParser::from(clap::value_parser!(f64)).type_id();
+    let command = Cli::command().mut_subcommands(|sub| {
+        sub.mut_args(|arg| {
+            if !arg.get_action().takes_values() {
+                arg
+            } else if arg.get_value_parser().type_id() == real {
+                arg.allow_hyphen_values(true)
+            } else {
+                arg.allow_negative_numbers(true)
+            }
+        })
+    });
+    let cli = match Cli::from_arg_matches(&command.get_matches()) {
+        Ok(cli) => cli,
+        Err(e) => e.exit(),
+    };
     match run(cli) {
         Ok(Outcome::Certified) => ExitCode::SUCCESS,
         Ok(Outcome::NotCertified) => ExitCode::from(1),
