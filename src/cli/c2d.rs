@@ -36,8 +36,8 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             args.dt
         ),
     );
-    std::fs::write(&args.out, text)
-        .map_err(|e| CliError::Input(format!("--out {}: cannot write: {e}", args.out.display())))?;
+    crate::report::output::write_atomic(&args.out, text.as_bytes())
+        .map_err(|e| CliError::Input(format!("--out {}: {e}", args.out.display())))?;
     println!(
         "Wrote {} ({}; n = {}, m = {}, p = {})",
         args.out.display(),

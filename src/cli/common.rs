@@ -5,7 +5,7 @@ use crate::Vector;
 use crate::design::trace_inverse_ccp::Split;
 use crate::design::{Method, Objective};
 use crate::model::Problem;
-use crate::report::plot;
+use crate::report::{output, plot};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use std::path::Path;
 
@@ -196,14 +196,23 @@ pub fn parse_vector(flag: &str, text: &str, n: usize) -> Result<Vector, CliError
 
 /// Create the output directory (errors are exit code 2).
 pub fn make_out_dir(dir: &Path) -> Result<(), CliError> {
-    if dir.exists() && !dir.is_dir() {
-        return Err(CliError::Input(format!(
-            "--out {}: not a directory",
-            dir.display()
-        )));
+    output::prepare_dir(dir, &[]).map_err(out_error)
+}
+
+/// The CLI's account of an output error: a bad `--out` is the caller's input (exit 2).
+pub fn out_error(e: output::OutputError) -> CliError {
+    match e {
+        output::OutputError::Directory { path, reason } => {
+            CliError::Input(format!("--out {}: {reason}", path.display()))
+        }
+        e => CliError::Failed(e.to_string()),
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| CliError::Input(format!("--out {}: cannot create: {e}", dir.display())))
+}
+
+/// Write `dir/manifest.json` (last) listing `files`: the directory is complete.
+pub fn finish_out_dir(dir: &Path, files: &[String]) -> Result<(), CliError> {
+    output::write_manifest(dir, files).map_err(out_error)?;
+    Ok(())
 }
 
 /// Write `dir/name` and record it in `files`.
@@ -213,9 +222,7 @@ pub fn write_out(
     bytes: &[u8],
     files: &mut Vec<String>,
 ) -> Result<(), CliError> {
-    let path = dir.join(name);
-    std::fs::write(&path, bytes)
-        .map_err(|e| CliError::Failed(format!("cannot write {}: {e}", path.display())))?;
+    output::write_atomic(&dir.join(name), bytes).map_err(out_error)?;
     files.push(name.to_string());
     Ok(())
 }
@@ -227,8 +234,7 @@ pub fn write_figure(
     fig: &plot::Figure,
     files: &mut Vec<String>,
 ) -> Result<(), CliError> {
-    plot::write_svg_and_png(fig, &dir.join(stem))
-        .map_err(|e| CliError::Failed(format!("{stem}: {e}")))?;
+    output::write_figure_files(dir, stem, fig).map_err(out_error)?;
     files.push(format!("{stem}.svg"));
     files.push(format!("{stem}.png"));
     Ok(())

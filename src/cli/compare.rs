@@ -10,7 +10,7 @@
 //! per gain and the ratio to `K*`). Exit 1 when a design did not converge or failed (what could
 //! be simulated is still written).
 
-use super::common::to_json;
+use super::common::{self, to_json};
 use super::common::{make_out_dir, write_figure, write_out};
 use super::design::design_error;
 use super::simulate::{self, SimOptions};
@@ -19,8 +19,8 @@ use crate::adversary::experiment::{self, Failure, RunRecord, SettingsRecord};
 use crate::adversary::{AdversaryRun, Summary};
 use crate::design::{Method, Objective};
 use crate::report::paper::{Block, Document, FigureRef, Table};
-use crate::report::plot;
 use crate::report::trajectories::{self, Run, Window};
+use crate::report::{output, plot};
 use crate::verdict::Certification;
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use serde::Serialize;
@@ -230,12 +230,8 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         files,
     };
     let json = to_json(&report)?;
-    std::fs::write(out.join("compare.json"), &json).map_err(|e| {
-        CliError::Failed(format!(
-            "cannot write {}: {e}",
-            out.join("compare.json").display()
-        ))
-    })?;
+    output::write_atomic(&out.join("compare.json"), json.as_bytes()).map_err(common::out_error)?;
+    common::finish_out_dir(out, &report.files)?;
     if args.sim.json {
         println!("{json}");
     } else {

@@ -180,8 +180,8 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         Design::LowRank(r) => (to_json(r)?, low_rank_text(r)),
     };
     if let Some(path) = &args.out {
-        std::fs::write(path, &json)
-            .map_err(|e| CliError::Input(format!("cannot write {}: {e}", path.display())))?;
+        crate::report::output::write_atomic(path, json.as_bytes())
+            .map_err(|e| CliError::Input(e.to_string()))?;
     }
     if args.json {
         println!("{json}");

@@ -12,7 +12,7 @@
 
 use super::{CliError, Outcome};
 use crate::report::paper::{self, FigureRef};
-use crate::report::plot;
+use crate::report::{output, plot};
 use crate::reproduce::{self, FigureFile, ReproduceSpec, StageRecord};
 use crate::verdict::Certification;
 use std::path::{Path, PathBuf};
@@ -41,29 +41,11 @@ fn progress(start: Instant, rec: &StageRecord) {
 }
 
 fn prepare_out(out: &Path) -> Result<(), CliError> {
-    if out.exists() && !out.is_dir() {
-        return Err(CliError::Input(format!(
-            "--out {}: exists and is not a directory",
-            out.display()
-        )));
-    }
-    std::fs::create_dir_all(out.join("figures")).map_err(|e| {
-        CliError::Input(format!(
-            "--out {}: cannot create the directory: {e}",
-            out.display()
-        ))
-    })?;
-    let probe = out.join(".advobs-write-probe");
-    std::fs::write(&probe, b"")
-        .map_err(|e| CliError::Input(format!("--out {}: not writable: {e}", out.display())))?;
-    let _ = std::fs::remove_file(&probe);
-    Ok(())
+    output::prepare_dir(out, &["figures"]).map_err(super::common::out_error)
 }
 
 fn write_file(out: &Path, rel: &str, data: &[u8], files: &mut Vec<String>) -> Result<(), CliError> {
-    let p = out.join(rel);
-    std::fs::write(&p, data)
-        .map_err(|e| CliError::Failed(format!("cannot write {}: {e}", p.display())))?;
+    output::write_atomic(&out.join(rel), data).map_err(super::common::out_error)?;
     files.push(rel.to_string());
     Ok(())
 }
@@ -85,12 +67,15 @@ fn write_figure(
             return None;
         }
     };
-    if let Err(e) = std::fs::write(out.join(&rel_svg), &svg) {
-        notes.push(format!("{rel_svg}: {e}"));
+    if let Err(e) = output::write_atomic(&out.join(&rel_svg), svg.as_bytes()) {
+        notes.push(e.to_string());
         return None;
     }
-    if let Err(e) = plot::write_png(&f.figure, &out.join(&rel_png)) {
-        notes.push(format!("{rel_png}: {e}"));
+    let png = output::write_atomic_with(&out.join(&rel_png), |tmp| {
+        plot::write_png(&f.figure, tmp).map_err(|e| e.to_string())
+    });
+    if let Err(e) = png {
+        notes.push(e.to_string());
         return None;
     }
     files.push(rel_svg.clone());
@@ -163,6 +148,8 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     )?;
     let json = super::common::to_json(&results)?;
     write_file(out, "results.json", json.as_bytes(), &mut written)?;
+    // Last: the manifest says the directory is complete.
+    super::common::finish_out_dir(out, &results.files)?;
 
     eprintln!(
         "[{:>6.2} s] done: {} files in {}",

@@ -25,8 +25,8 @@ use crate::adversary::experiment::{
 use crate::design::{DesignSpec, Hooks, Method, Objective};
 use crate::lqr::Lqr;
 use crate::model::Problem;
-use crate::report::plot;
 use crate::report::trajectories::{self, Run};
+use crate::report::{output, plot};
 use crate::verdict::Certification;
 use serde::Serialize;
 use std::path::PathBuf;
@@ -331,12 +331,9 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         files,
     };
     let json = to_json(&report)?;
-    std::fs::write(out.join("simulation.json"), &json).map_err(|e| {
-        CliError::Failed(format!(
-            "cannot write {}: {e}",
-            out.join("simulation.json").display()
-        ))
-    })?;
+    output::write_atomic(&out.join("simulation.json"), json.as_bytes())
+        .map_err(common::out_error)?;
+    common::finish_out_dir(out, &report.files)?;
     if args.sim.json {
         println!("{json}");
     } else {

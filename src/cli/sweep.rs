@@ -12,7 +12,7 @@ use super::common::{self, load_problem, to_json};
 use super::design::design_error;
 use super::{CliError, Outcome};
 use crate::design::{DesignSpec, Method};
-use crate::report::{figures, format, plot, table};
+use crate::report::{figures, format, output, table};
 use crate::sweep::{self, SweepError, SweepObjective, SweepReport, SweepSpec, sweep_csv};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -69,28 +69,23 @@ pub struct Args {
 
 /// Write `sweep.json`, `sweep.csv` and the figures into `dir`.
 pub fn write_outputs(report: &SweepReport, dir: &Path) -> Result<Vec<PathBuf>, CliError> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| CliError::Input(format!("cannot create {}: {e}", dir.display())))?;
-    let write = |name: &str, text: &str| -> Result<PathBuf, CliError> {
-        let p = dir.join(name);
-        std::fs::write(&p, text)
-            .map_err(|e| CliError::Failed(format!("cannot write {}: {e}", p.display())))?;
-        Ok(p)
-    };
-    let mut files = vec![
-        write("sweep.json", &to_json(report)?)?,
-        write("sweep.csv", &sweep_csv(&report.points))?,
-    ];
+    output::prepare_dir(dir, &[]).map_err(common::out_error)?;
+    let mut names = Vec::new();
+    common::write_out(dir, "sweep.json", to_json(report)?.as_bytes(), &mut names)?;
+    common::write_out(
+        dir,
+        "sweep.csv",
+        sweep_csv(&report.points).as_bytes(),
+        &mut names,
+    )?;
     for (stem, fig) in [
         ("tradeoff", figures::tradeoff_figure(report)),
         ("f_lambda", figures::f_figure(report)),
     ] {
-        let p = dir.join(stem);
-        plot::write_svg_and_png(&fig, &p)
-            .map_err(|e| CliError::Failed(format!("{}: {e}", p.display())))?;
-        files.push(p.with_extension("svg"));
-        files.push(p.with_extension("png"));
+        common::write_figure(dir, stem, &fig, &mut names)?;
     }
+    common::finish_out_dir(dir, &names)?;
+    let files = names.iter().map(|n| dir.join(n)).collect();
     Ok(files)
 }
 

@@ -2,6 +2,7 @@
 
 pub mod figures;
 pub mod format;
+pub mod output;
 pub mod paper;
 pub mod plot;
 pub mod table;
