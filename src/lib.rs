@@ -44,6 +44,7 @@
 
 pub mod adversary;
 pub mod bounds;
+pub mod cancel;
 pub mod cli;
 pub mod design;
 pub mod linalg;

@@ -22,6 +22,7 @@ pub mod trace_inverse_ccp;
 pub use gradient as trace_inverse_gradient;
 pub mod trace_sdp;
 
+pub use crate::cancel::CancelToken;
 pub use lowrank::{Design, LowRankResult, solve_any};
 pub use spec::{DesignSpec, Hooks, check_available, solve, solve_with};
 
@@ -194,6 +195,9 @@ pub enum Status {
     ConstraintInactive,
     /// The result failed a check (residual, slack or stability); see the notes.
     NotCertified,
+    /// Stopped on the caller's request ([`Hooks::cancel`]); the best feasible iterate so far
+    /// is returned.
+    Cancelled,
 }
 
 impl Status {
@@ -212,6 +216,7 @@ impl Status {
             Status::SolverFailedAfterProgress => "solver_failed_after_progress",
             Status::ConstraintInactive => "constraint_inactive",
             Status::NotCertified => "not_certified",
+            Status::Cancelled => "cancelled",
         }
     }
 }
@@ -399,6 +404,9 @@ pub enum DesignError {
         /// Why, in one line.
         message: String,
     },
+    /// The run was cancelled ([`Hooks::cancel`]) before it had a result to return.
+    #[error("cancelled before a result was found")]
+    Cancelled,
 }
 
 impl DesignError {

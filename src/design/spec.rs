@@ -5,7 +5,10 @@
 
 use super::gradient::{self, GradientSettings};
 use super::trace_inverse_ccp::{self, CcpSettings, Split};
-use super::{DesignError, DesignResult, IterationRecord, Method, Objective, trace_dual, trace_sdp};
+use super::{
+    CancelToken, DesignError, DesignResult, IterationRecord, Method, Objective, trace_dual,
+    trace_sdp,
+};
 use crate::lqr::Lqr;
 use crate::model::Problem;
 use std::time::Duration;
@@ -220,6 +223,14 @@ pub struct Hooks<'a> {
     /// Called with each iteration's record as soon as it is known (Algorithm 2; the other
     /// methods report their history in the result).
     pub on_iteration: Option<&'a mut dyn FnMut(&IterationRecord)>,
+    /// Stop early when this flag is set ([`crate::cancel`]). Algorithm 2 checks it before
+    /// every subproblem and at every interior-point iteration and returns its best feasible
+    /// iterate with [`Status::Cancelled`](super::Status::Cancelled); Algorithm 1 checks it at
+    /// every interior-point iteration; the gradient method before every iteration of every start
+    /// ([`Status::Cancelled`](super::Status::Cancelled) with its best feasible iterate); the
+    /// dual search only before it starts. With nothing to return the run ends in
+    /// [`DesignError::Cancelled`].
+    pub cancel: Option<CancelToken>,
 }
 
 /// [`solve`] for a known nominal design `nominal` (the LQR design of `problem`, e.g. shared by
@@ -232,6 +243,7 @@ pub fn solve_with(
 ) -> Result<DesignResult, DesignError> {
     let mut ignore = |_: &IterationRecord| {};
     let on_iteration = hooks.on_iteration.unwrap_or(&mut ignore);
+    let cancel = hooks.cancel.as_ref();
     spec.validate()?;
     if spec.objective == Objective::TraceInverse && problem.v_is_semidefinite() {
         return Err(DesignError::Unsupported {
@@ -243,9 +255,20 @@ pub fn solve_with(
         });
     }
     if let Some((reduced, shift)) = problem.without_cross_term() {
-        return solve_without_cross(problem, nominal, spec, on_iteration, &reduced, &shift);
+        return solve_without_cross(
+            problem,
+            nominal,
+            spec,
+            on_iteration,
+            cancel,
+            &reduced,
+            &shift,
+        );
     }
     let lambda = spec.absolute_lambda(nominal.cost)?;
+    if crate::cancel::is_cancelled(cancel) {
+        return Err(DesignError::Cancelled);
+    }
     if problem.is_discrete() {
         let method = discrete_method(spec);
         check_available(problem, method)?;
@@ -262,15 +285,24 @@ pub fn solve_with(
     match spec.method() {
         Method::DualLowRank => super::lowrank::solve_dense(problem, nominal, lambda, spec),
         Method::Dual => trace_dual::solve(problem, nominal, lambda, &spec.dual_settings()),
-        Method::Sdp => trace_sdp::solve(problem, nominal, lambda, &spec.sdp_settings()),
-        Method::Ccp => trace_inverse_ccp::solve_with_progress(
+        Method::Sdp => {
+            trace_sdp::solve_cancellable(problem, nominal, lambda, &spec.sdp_settings(), cancel)
+        }
+        Method::Ccp => trace_inverse_ccp::solve_cancellable(
             problem,
             nominal,
             lambda,
             &spec.ccp_settings(),
             on_iteration,
+            cancel,
         ),
-        Method::Gradient => gradient::solve(problem, nominal, lambda, &spec.gradient_settings()),
+        Method::Gradient => {
+            let settings = GradientSettings {
+                cancel: cancel.cloned(),
+                ..spec.gradient_settings()
+            };
+            gradient::solve(problem, nominal, lambda, &settings)
+        }
     }
 }
 
@@ -306,6 +338,7 @@ fn solve_without_cross(
     nominal: &Lqr,
     spec: &DesignSpec,
     on_iteration: &mut dyn FnMut(&IterationRecord),
+    cancel: Option<&CancelToken>,
     reduced: &Problem,
     shift: &crate::Mat,
 ) -> Result<DesignResult, DesignError> {
@@ -315,6 +348,7 @@ fn solve_without_cross(
     };
     let hooks = Hooks {
         on_iteration: Some(on_iteration),
+        cancel: cancel.cloned(),
     };
     let mut r = solve_with(reduced, &reduced_nominal, spec, hooks)?;
     let k = &r.metrics.k - shift;

@@ -43,7 +43,7 @@
 //! `tr((P(K) - P*) V) <= lambda (1 + 1e-9)`). An iterate that the conic solver leaves a hair over
 //! the budget is pulled toward `K*` (`K* + s (K - K*)`, `s` close to 1) to make it feasible.
 
-use super::check_positive;
+use super::{CancelToken, check_positive};
 use super::{DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status};
 use crate::Mat;
 use crate::linalg::{self, LyapunovSolver};
@@ -561,11 +561,15 @@ fn solve_subproblem(
     notes: &mut Vec<String>,
     retried: &mut usize,
     j: usize,
+    cancel: Option<&CancelToken>,
 ) -> Result<(SubSolution, Evaluated, usize), (String, usize)> {
     let mut ip = 0usize;
     let mut last = String::new();
     let tol = settings.acceptance_tolerance;
     for (attempt, (s, sp, sy, what)) in attempts(settings).into_iter().enumerate() {
+        if crate::cancel::is_cancelled(cancel) {
+            return Err(("cancelled".into(), ip));
+        }
         let (wp, wy) = (Whitening::of(sp, &lin.p), Whitening::of(sy, &lin.y));
         let (model, hv) = match build(ctx, lin, &wp, &wy, settings.constraint_margin) {
             Ok(x) => x,
@@ -574,7 +578,7 @@ fn solve_subproblem(
                 continue;
             }
         };
-        let sol = match model.solve(&s) {
+        let sol = match model.solve_cancellable(&s, cancel) {
             Ok(sol) => sol,
             Err(e) => {
                 last = e.to_string();
@@ -582,6 +586,9 @@ fn solve_subproblem(
             }
         };
         ip += sol.iterations as usize;
+        if crate::cancel::is_cancelled(cancel) {
+            return Err(("cancelled".into(), ip));
+        }
         let k = sol.matrix(&hv.k);
         let p = wp.value(&sol.matrix(&hv.p_hat));
         let y = wy.value(&sol.matrix(&hv.y_hat));
@@ -656,6 +663,20 @@ pub fn solve_with_progress(
     settings: &CcpSettings,
     on_iteration: &mut dyn FnMut(&IterationRecord),
 ) -> Result<DesignResult, DesignError> {
+    solve_cancellable(problem, nominal, lambda, settings, on_iteration, None)
+}
+
+/// [`solve_with_progress`] that stops once `cancel` is set: before the next subproblem, or
+/// at the conic solver's next interior-point iteration. The best feasible iterate so far (at
+/// least `K*`) is returned with [`Status::Cancelled`].
+pub fn solve_cancellable(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    settings: &CcpSettings,
+    on_iteration: &mut dyn FnMut(&IterationRecord),
+    cancel: Option<&CancelToken>,
+) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
     check_positive("epsilon", settings.epsilon)?;
     check_positive("delta", settings.delta)?;
@@ -712,11 +733,19 @@ pub fn solve_with_progress(
     let mut inaccurate_noted = false;
     let mut retried = 0usize;
     for j in 1..=settings.max_iterations {
+        if crate::cancel::is_cancelled(cancel) {
+            status = Status::Cancelled;
+            break;
+        }
         let (sub, ev, ip) =
-            match solve_subproblem(&ctx, settings, &lin, &mut notes, &mut retried, j) {
+            match solve_subproblem(&ctx, settings, &lin, &mut notes, &mut retried, j, cancel) {
                 Ok(x) => x,
                 Err((msg, ip)) => {
                     ip_total += ip;
+                    if crate::cancel::is_cancelled(cancel) {
+                        status = Status::Cancelled;
+                        break;
+                    }
                     if j == 1 {
                         return Err(DesignError::FirstSubproblem { reason: msg });
                     }
@@ -817,6 +846,11 @@ pub fn solve_with_progress(
         notes.push(format!(
             "stopped at the iteration limit ({}) before |tr(Y_j - Y_j-1)| < delta = {:e}",
             settings.max_iterations, settings.delta
+        ));
+    }
+    if status == Status::Cancelled {
+        notes.push(format!(
+            "cancelled after {ccp_iterations} CCP iterations; returning the best feasible iterate"
         ));
     }
     if retried > MAX_RETRY_NOTES {

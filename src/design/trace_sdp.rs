@@ -10,7 +10,9 @@
 //! then `K = X S^-1` and `P`, `W` from the Lyapunov equations of Problem 1. Every reported metric
 //! is recomputed from `K` by Lyapunov solves, not read off the SDP variables.
 
-use super::{DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive};
+use super::{
+    CancelToken, DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive,
+};
 use crate::Mat;
 use crate::linalg;
 use crate::lqr::Lqr;
@@ -51,6 +53,18 @@ pub fn solve(
     nominal: &Lqr,
     lambda: f64,
     settings: &SdpDesignSettings,
+) -> Result<DesignResult, DesignError> {
+    solve_cancellable(problem, nominal, lambda, settings, None)
+}
+
+/// [`solve`] that stops at the conic solver's next interior-point iteration once `cancel` is
+/// set ([`DesignError::Cancelled`]: a single SDP has no intermediate result to return).
+pub fn solve_cancellable(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    settings: &SdpDesignSettings,
+    cancel: Option<&CancelToken>,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
     let start = Instant::now();
@@ -106,7 +120,10 @@ pub fn solve(
     let mut total_iterations = 0usize;
     for (i, st) in attempts.iter().enumerate() {
         let (model, x, s) = build()?;
-        let sol = model.solve(st)?;
+        let sol = model.solve_cancellable(st, cancel)?;
+        if crate::cancel::is_cancelled(cancel) {
+            return Err(DesignError::Cancelled);
+        }
         total_iterations += sol.iterations as usize;
         match sol.require_optimal() {
             Ok(sol) => {

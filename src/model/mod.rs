@@ -78,7 +78,7 @@ pub use gain::{GainFileError, read_gain_file};
 pub use sparse::{LoadedProblem, SparseProblem};
 
 use crate::Mat;
-use validate::{check_simulation, validate};
+use validate::{check_simulation, validate, validate_lqr};
 
 /// Origin used in messages for problems built in memory ([`Problem::new`]).
 pub const MEMORY_ORIGIN: &str = "<memory>";
@@ -266,21 +266,7 @@ impl Problem {
         v: Mat,
         design: DesignDefaults,
     ) -> Result<Problem, ModelError> {
-        validate(
-            MEMORY_ORIGIN,
-            name,
-            a,
-            b,
-            c,
-            q,
-            r,
-            v,
-            design,
-            SimulationDefaults::default(),
-            TimeDomain::Continuous,
-            None,
-            false,
-        )
+        Problem::new_in(MEMORY_ORIGIN, name, a, b, c, q, r, v, design)
     }
 
     /// The same matrices as a problem in `time_domain`, with the cross weight `cross` (`N`,
@@ -342,6 +328,38 @@ impl Problem {
         Some((p, f))
     }
 
+    /// [`Problem::new`] with `origin` in place of [`MEMORY_ORIGIN`] in messages and in
+    /// [`Problem::origin`] (an interface names its own input, e.g. the Python package's
+    /// `advobs.design()`).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new_in(
+        origin: &str,
+        name: Option<String>,
+        a: Mat,
+        b: Mat,
+        c: Mat,
+        q: Mat,
+        r: Mat,
+        v: Mat,
+        design: DesignDefaults,
+    ) -> Result<Problem, ModelError> {
+        validate(
+            origin,
+            name,
+            a,
+            b,
+            c,
+            q,
+            r,
+            v,
+            design,
+            SimulationDefaults::default(),
+            TimeDomain::Continuous,
+            None,
+            false,
+        )
+    }
+
     /// The same problem with the given simulation settings (validated like the file's
     /// `[simulation]` table).
     pub fn with_simulation(&self, simulation: SimulationDefaults) -> Result<Problem, ModelError> {
@@ -372,4 +390,24 @@ impl Problem {
         p.c = Mat::from_fn(rows.len(), self.n(), |i, j| self.c[(rows[i], j)]);
         Ok(p)
     }
+}
+
+/// Validate the data of an LQR problem alone, `(A, B, Q, R)` (no adversary, no `V`), with the
+/// checks and messages of a problem file (`origin: plant.A: ...`, `origin: weights.Q: ...`):
+/// shapes, finite entries, `Q` symmetric PSD, `R` symmetric PD, `(A, B)` stabilizable. Returns
+/// the symmetrised `Q` and `R`, ready for [`crate::linalg::care`].
+pub fn validate_lqr_data(
+    origin: &str,
+    a: &Mat,
+    b: &Mat,
+    q: Mat,
+    r: Mat,
+) -> Result<(Mat, Mat), ModelError> {
+    validate_lqr(origin, a, b, q, r)
+}
+
+/// The covariance of `x(0)` an interface uses when it is given none: `V = I` (both of the
+/// paper's examples, Section V, have `V = I`). Problem files must still give `weights.V`.
+pub fn default_covariance(n: usize) -> Mat {
+    Mat::identity(n, n)
 }

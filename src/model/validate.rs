@@ -372,3 +372,41 @@ pub(super) fn controllability(
         uncontrollable_eigenvalues: modes,
     })
 }
+
+/// The checks of [`validate`] that concern `(A, B, Q, R)` alone (a continuous-time LQR problem:
+/// no adversary, no `V`), with the same keys and messages (`plant.A`, `weights.Q`, ...). Returns
+/// the symmetrised `Q` and `R`.
+pub(super) fn validate_lqr(
+    file: &str,
+    a: &Mat,
+    b: &Mat,
+    q: Mat,
+    r: Mat,
+) -> Result<(Mat, Mat), ModelError> {
+    for (m, key) in [
+        (a, "plant.A"),
+        (b, "plant.B"),
+        (&q, "weights.Q"),
+        (&r, "weights.R"),
+    ] {
+        check_entries(file, m, key)?;
+    }
+    check_a(file, a)?;
+    let n = a.nrows();
+    check_b(file, b, n)?;
+    let m = b.ncols();
+    for (mat, key, d, what) in [
+        (&q, "weights.Q", n, "n = number of states"),
+        (&r, "weights.R", m, "m = number of inputs, the columns of B"),
+    ] {
+        if mat.nrows() != d || mat.ncols() != d {
+            return Err(dim(file, key, format!("{d} x {d}"), mat, what.to_string()));
+        }
+    }
+    let q = symmetric(file, q, "weights.Q")?;
+    let r = symmetric(file, r, "weights.R")?;
+    check_psd(file, &q, "weights.Q")?;
+    check_pd(file, &r, "weights.R")?;
+    controllability(file, a, b, TimeDomain::Continuous)?;
+    Ok((q, r))
+}

@@ -411,6 +411,17 @@ impl Model {
     /// [`Solution::require_optimal`]); errors are reserved for data Clarabel rejects and invalid
     /// settings.
     pub fn solve(&self, settings: &SdpSettings) -> Result<Solution, SdpError> {
+        self.solve_cancellable(settings, None)
+    }
+
+    /// [`Model::solve`] that stops at the next interior-point iteration once `cancel` is set
+    /// (Clarabel's termination callback; the status is then
+    /// [`SdpStatus::CallbackTerminated`](super::SdpStatus::CallbackTerminated)).
+    pub fn solve_cancellable(
+        &self,
+        settings: &SdpSettings,
+        cancel: Option<&crate::cancel::CancelToken>,
+    ) -> Result<Solution, SdpError> {
         let start = Instant::now();
         let cs = settings.to_clarabel()?;
         let Compiled {
@@ -423,6 +434,10 @@ impl Model {
         } = self.compile();
         let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, cs)
             .map_err(|e| SdpError::Solver(e.to_string()))?;
+        if let Some(token) = cancel {
+            let token = token.clone();
+            solver.set_termination_callback(move |_| token.is_cancelled());
+        }
         solver.solve();
         let s = &solver.solution;
         let status = SdpStatus::from_clarabel(s.status);

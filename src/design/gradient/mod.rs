@@ -69,9 +69,10 @@
 //! iterations), when `T` grew by less than [`GradientSettings::progress_tolerance`] over
 //! [`GradientSettings::progress_window`] iterations (L-BFGS; `T` crawls for thousands of
 //! iterations on these ill-conditioned problems), or at [`GradientSettings::max_iterations`] or
-//! [`GradientSettings::time_limit`]. The result is [`Status::Converged`] when the KKT measure is
+//! [`GradientSettings::time_limit`], or when [`GradientSettings::cancel`] is set. The result is [`Status::Converged`] when the KKT measure is
 //! below the tolerance, or below 1000x the tolerance after a stall of the last stage; otherwise
-//! [`Status::TimeLimit`] or [`Status::MaxIterations`] if a start was cut short by its budget, and
+//! [`Status::Cancelled`], [`Status::TimeLimit`] or [`Status::MaxIterations`] if a start was cut
+//! short by the caller or its budget, and
 //! [`Status::Stalled`] if not. In every case the best feasible gain found is returned.
 //!
 //! **Layout.** [`eval`]: the evaluation of a gain (`T`, `E`, gradients, Hessian products, KKT
@@ -85,7 +86,7 @@ mod lbfgs;
 mod newton;
 
 use super::{
-    DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status,
+    CancelToken, DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status,
     check_positive, trace_dual,
 };
 use crate::Mat;
@@ -194,6 +195,10 @@ pub struct GradientSettings {
     /// eigendecompositions). `iteration` counts across the starts in order (start `k`'s
     /// iterations follow start `k - 1`'s).
     pub record_history: bool,
+    /// Stop early when this flag is set ([`crate::cancel`], from [`super::Hooks::cancel`]):
+    /// checked before every iteration of every start, like the time limit; the best feasible
+    /// iterate so far is returned with [`Status::Cancelled`].
+    pub cancel: Option<CancelToken>,
 }
 
 impl Default for GradientSettings {
@@ -220,6 +225,7 @@ impl Default for GradientSettings {
             cg_iterations: 50,
             precondition: true,
             record_history: true,
+            cancel: None,
         }
     }
 }
@@ -290,6 +296,8 @@ enum Stop {
     MaxIterations,
     /// [`GradientSettings::time_limit`].
     TimeLimit,
+    /// [`GradientSettings::cancel`].
+    Cancelled,
 }
 
 impl Stop {
@@ -300,6 +308,7 @@ impl Stop {
             Stop::Progress => "T stopped improving",
             Stop::MaxIterations => "iteration limit",
             Stop::TimeLimit => "time limit",
+            Stop::Cancelled => "cancelled",
         }
     }
 }
@@ -363,9 +372,11 @@ impl Run<'_> {
         });
     }
 
-    /// The iteration or time budget, checked before every iteration.
+    /// The cancellation flag, the iteration and the time budget, checked before every iteration.
     fn out_of_budget(&self) -> Option<Stop> {
-        if self.iterations >= self.settings.max_iterations {
+        if crate::cancel::is_cancelled(self.settings.cancel.as_ref()) {
+            Some(Stop::Cancelled)
+        } else if self.iterations >= self.settings.max_iterations {
             Some(Stop::MaxIterations)
         } else if self.deadline.is_some_and(|d| Instant::now() >= d) {
             Some(Stop::TimeLimit)
@@ -606,6 +617,8 @@ pub fn solve(
         || (out.stop == Stop::Converged && kkt <= 1e3 * settings.tolerance)
     {
         Status::Converged
+    } else if stops.contains(&Stop::Cancelled) {
+        Status::Cancelled
     } else if stops.contains(&Stop::TimeLimit) {
         Status::TimeLimit
     } else if stops.contains(&Stop::MaxIterations) {
@@ -616,7 +629,7 @@ pub fn solve(
     if status != Status::Converged {
         let cut: Vec<&str> = stops
             .iter()
-            .filter(|s| matches!(s, Stop::TimeLimit | Stop::MaxIterations))
+            .filter(|s| matches!(s, Stop::TimeLimit | Stop::MaxIterations | Stop::Cancelled))
             .map(|s| s.describe())
             .collect();
         run.notes.push(format!(
