@@ -11,10 +11,10 @@
 
 Setup (a venv of its own; CVXPY is a bench-only dependency):
 
-    python3 -m venv /tmp/advobs-bench
-    MATURIN_PEP517_ARGS="--profile release" /tmp/advobs-bench/bin/pip install ./python
-    /tmp/advobs-bench/bin/pip install scipy control cvxpy clarabel
-    /tmp/advobs-bench/bin/python python/bench/bench.py [--quick]
+    python3 -m venv .venv-bench
+    MATURIN_PEP517_ARGS="--profile release" .venv-bench/bin/pip install ./python
+    .venv-bench/bin/pip install scipy control cvxpy clarabel
+    .venv-bench/bin/python python/bench/bench.py [--quick]
 """
 
 import argparse
@@ -94,7 +94,11 @@ def peer_problem1(A, B, C, Q, R, V, lam):
         S >> 0,
     ]
     prob = cp.Problem(cp.Minimize(cp.trace(C @ S @ C.T)), cons)
-    prob.solve(solver=cp.CLARABEL)
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError as e:
+        # Reported as the peer's outcome (the row shows the time until it gave up).
+        return time.perf_counter() - t0, None, f"failed: {e}"
     K = X.value @ np.linalg.inv(S.value)
     return time.perf_counter() - t0, K, prob.status
 
@@ -119,12 +123,12 @@ def bench_design_n40(quick):
     try:
         t, K, status = peer_problem1(A, B, C, Q, R, V, lam)
         rows.append(("python-control + CVXPY + Clarabel (Theorem 3 SDP)", t,
-                     trace_wv(A, B, C, V, K), status))
+                     float("nan") if K is None else trace_wv(A, B, C, V, K), status))
     except ImportError as e:
         print(f"  (peer skipped: {e})")
     for name, t, v, status in rows:
         print(f"  {name:60s} {t:9.3f} s  tr(WV) = {v:.9g}  ({status})")
-    if len(rows) == 3:
+    if len(rows) == 3 and np.isfinite(rows[2][2]):
         print(f"  speed-up of the dual search over the peer: {rows[2][1] / rows[0][1]:.0f}x; "
               f"of Algorithm 1 in Rust over the peer: {rows[2][1] / rows[1][1]:.1f}x")
 
