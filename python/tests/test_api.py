@@ -196,7 +196,7 @@ INTERRUPT_SCRIPT = textwrap.dedent(
 
 @pytest.mark.parametrize(
     "method, example, iterations",
-    [("ccp", "rand_n10.toml", 10_000), ("gradient", "rand_n20.toml", 1_000_000)],
+    [("ccp", "rand_n10.toml", 10_000), ("gradient", "rand_n40.toml", 1_000_000)],
 )
 def test_ctrl_c_stops_a_long_run_promptly(method, example, iterations):
     proc = subprocess.Popen(
@@ -207,7 +207,7 @@ def test_ctrl_c_stops_a_long_run_promptly(method, example, iterations):
         text=True,
     )
     assert proc.stdout.readline().strip() == "start"
-    time.sleep(1.5)  # well into the run (minutes uninterrupted)
+    time.sleep(0.5)  # into the run (CCP: minutes uninterrupted; gradient at n = 40: many seconds)
     sent = time.perf_counter()
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=60)
