@@ -41,7 +41,9 @@ def test_python_runs_while_a_design_is_solving():
     done = threading.Event()
 
     def solve():
-        advobs.design(*JOBS[0][:1], **JOBS[0][1])
+        # The gradient method on rand_n20: about a second, long enough to count ticks.
+        advobs.design(EXAMPLES / "random" / "rand_n20.toml", lam=0.1, relative=True,
+                      objective="trace-inverse", method="gradient")
         done.set()
 
     t = threading.Thread(target=solve)
