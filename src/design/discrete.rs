@@ -72,7 +72,7 @@ use crate::linalg::{self, LinalgError};
 use crate::lqr::Lqr;
 use crate::metrics;
 use crate::model::Problem;
-use crate::sdp::{Block, MatExpr, Model, SdpSettings};
+use crate::sdp::{Block, MatExpr, Model};
 use std::time::Instant;
 
 /// Largest duality gap, relative to `tr(W V)`, of a certified result with an inactive
@@ -349,54 +349,12 @@ pub fn solve_sdp(
         model.minimise((c * &se * &c.transpose()).trace())?;
         Ok((model, x, s))
     };
-    let loose = |reg: f64| SdpSettings {
-        eps_abs: settings.sdp.eps_abs.max(1e-8),
-        eps_rel: settings.sdp.eps_rel.max(1e-8),
-        eps_feas: settings.sdp.eps_feas.max(1e-8),
-        static_regularization: reg.max(settings.sdp.static_regularization),
-        ..settings.sdp.clone()
-    };
-    let attempts = [settings.sdp.clone(), loose(0.0), loose(1e-6)];
     let mut notes = vec![format!(
         "{}: the discrete SDP (Schur-complement LMI, docs/discrete-time.md (b))",
         problem.time_domain.describe()
     )];
-    let mut found = None;
-    let mut last_err = None;
-    let mut total_iterations = 0usize;
-    for (i, st) in attempts.iter().enumerate() {
-        let (model, x, s) = build()?;
-        let sol = model.solve(st)?;
-        total_iterations += sol.iterations as usize;
-        match sol.require_optimal() {
-            Ok(sol) => {
-                if i > 0 {
-                    notes.push(format!(
-                        "Clarabel needed retry {i} (tolerance {:.0e}, static regularisation {:.0e})",
-                        st.eps_rel, st.static_regularization
-                    ));
-                }
-                found = Some((sol, x, s));
-                break;
-            }
-            Err(e) => {
-                notes.push(format!("attempt {}: {e}", i + 1));
-                last_err = Some(e);
-            }
-        }
-    }
-    let Some((sol, x, s)) = found else {
-        return Err(last_err.map_or_else(
-            || DesignError::NoUsableStart {
-                method: Method::Sdp,
-                notes: notes.join("; "),
-            },
-            DesignError::Sdp,
-        ));
-    };
-    let sv = sol.matrix(&s);
-    let si = linalg::psd::spd_inverse(&sv).ok_or(DesignError::SingularS)?;
-    let k: Mat = sol.matrix(&x) * si;
+    let sol = super::trace_sdp::solve_gain(&settings.sdp, None, build, &mut notes)?;
+    let (k, total_iterations) = (sol.k.clone(), sol.iterations);
     let mut r = finish(
         problem,
         nominal,

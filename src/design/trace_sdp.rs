@@ -96,25 +96,62 @@ pub fn solve_cancellable(
         model.minimise((c * &se * &c.transpose()).trace())?;
         Ok((model, x, s))
     };
-    // Tight tolerances first; on a non-optimal status retry with Clarabel's default tolerances
-    // and then with stronger static regularisation (the attempts are reported in the notes).
-    let attempts = [
-        settings.sdp.clone(),
-        SdpSettings {
-            eps_abs: settings.sdp.eps_abs.max(1e-8),
-            eps_rel: settings.sdp.eps_rel.max(1e-8),
-            eps_feas: settings.sdp.eps_feas.max(1e-8),
-            ..settings.sdp.clone()
+    let mut notes = Vec::new();
+    let sol = solve_gain(&settings.sdp, cancel, build, &mut notes)?;
+    let (k, total_iterations) = (sol.k.clone(), sol.iterations);
+    let met = metrics::evaluate(problem, nominal, &k, settings.epsilon)?;
+    let slack = lambda - met.lq_excess;
+    let mut status = Status::Converged;
+    if slack < -settings.slack_tolerance * budget {
+        status = Status::NotCertified;
+        notes.push(format!(
+            "K = X S^-1 violates the performance constraint: slack {slack:.3e}"
+        ));
+    }
+    Ok(DesignResult {
+        objective: Objective::Trace,
+        method: Method::Sdp,
+        lambda,
+        status,
+        constraint_slack: slack,
+        dual_multiplier: None,
+        solver: SolverInfo {
+            iterations: total_iterations,
+            primal_residual: Some(sol.primal_residual),
+            dual_residual: Some(sol.dual_residual),
+            solve_seconds: start.elapsed().as_secs_f64(),
+            riccati_solves: None,
         },
+        metrics: met,
+        history: None,
+        notes,
+    })
+}
+
+/// Solve the SDP that `build` makes (Theorem 3's (20), or its discrete twin) and return
+/// `K = X S^-1` with the interior-point iterations. Tight tolerances first; on a non-optimal
+/// status retry with Clarabel's default tolerances and then with stronger static
+/// regularisation (the attempts are reported in `notes`).
+pub(super) fn solve_gain(
+    sdp: &SdpSettings,
+    cancel: Option<&CancelToken>,
+    build: impl Fn() -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError>,
+    notes: &mut Vec<String>,
+) -> Result<GainSdp, DesignError> {
+    let loose = SdpSettings {
+        eps_abs: sdp.eps_abs.max(1e-8),
+        eps_rel: sdp.eps_rel.max(1e-8),
+        eps_feas: sdp.eps_feas.max(1e-8),
+        ..sdp.clone()
+    };
+    let attempts = [
+        sdp.clone(),
+        loose.clone(),
         SdpSettings {
-            eps_abs: settings.sdp.eps_abs.max(1e-8),
-            eps_rel: settings.sdp.eps_rel.max(1e-8),
-            eps_feas: settings.sdp.eps_feas.max(1e-8),
             static_regularization: 1e-6,
-            ..settings.sdp.clone()
+            ..loose
         },
     ];
-    let mut notes = Vec::new();
     let mut found = None;
     let mut last_err = None;
     let mut total_iterations = 0usize;
@@ -153,32 +190,22 @@ pub fn solve_cancellable(
     };
     let sv = sol.matrix(&s);
     let si = linalg::psd::spd_inverse(&sv).ok_or(DesignError::SingularS)?;
-    let k: Mat = sol.matrix(&x) * si;
-    let met = metrics::evaluate(problem, nominal, &k, settings.epsilon)?;
-    let slack = lambda - met.lq_excess;
-    let mut status = Status::Converged;
-    if slack < -settings.slack_tolerance * budget {
-        status = Status::NotCertified;
-        notes.push(format!(
-            "K = X S^-1 violates the performance constraint: slack {slack:.3e}"
-        ));
-    }
-    Ok(DesignResult {
-        objective: Objective::Trace,
-        method: Method::Sdp,
-        lambda,
-        status,
-        constraint_slack: slack,
-        dual_multiplier: None,
-        solver: SolverInfo {
-            iterations: total_iterations,
-            primal_residual: Some(sol.primal_residual),
-            dual_residual: Some(sol.dual_residual),
-            solve_seconds: start.elapsed().as_secs_f64(),
-            riccati_solves: None,
-        },
-        metrics: met,
-        history: None,
-        notes,
+    Ok(GainSdp {
+        k: sol.matrix(&x) * si,
+        iterations: total_iterations,
+        primal_residual: sol.primal_residual,
+        dual_residual: sol.dual_residual,
     })
+}
+
+/// The gain of a solved SDP and the conic solver's evidence.
+pub(super) struct GainSdp {
+    /// `K = X S^-1`.
+    pub k: Mat,
+    /// Interior-point iterations over all attempts.
+    pub iterations: usize,
+    /// The accepted solve's primal residual.
+    pub primal_residual: f64,
+    /// The accepted solve's dual residual.
+    pub dual_residual: f64,
 }
