@@ -29,15 +29,12 @@ pub struct Lqr {
 
 /// Solve the nominal LQR problem for `(A, B, Q, R)` and the initial covariance `V`.
 pub fn lqr(a: &Mat, b: &Mat, q: &Mat, r: &Mat, v: &Mat) -> Result<Lqr, LinalgError> {
-    let sol = linalg::care(a, b, q, r)?;
-    linalg::check_square(v, a.nrows(), "V")?;
-    linalg::check_finite(v, "V")?;
-    let cost = (&sol.x * v).trace();
-    if !cost.is_finite() {
-        return Err(LinalgError::NonFinite {
-            what: "J* = tr(P* V)",
-        });
-    }
+    continuous(linalg::care(a, b, q, r)?, a, v)
+}
+
+/// The continuous-time [`Lqr`] of a CARE solution: `K* = -gain`, `J* = tr(P* V)`.
+fn continuous(sol: linalg::Care, a: &Mat, v: &Mat) -> Result<Lqr, LinalgError> {
+    let cost = optimal_cost(&sol.x, a, v)?;
     Ok(Lqr {
         k: -&sol.gain,
         p: sol.x,
@@ -49,6 +46,19 @@ pub fn lqr(a: &Mat, b: &Mat, q: &Mat, r: &Mat, v: &Mat) -> Result<Lqr, LinalgErr
     })
 }
 
+/// `J* = tr(P* V)` after checking `V` (n x n, finite) and the result (finite).
+fn optimal_cost(p: &Mat, a: &Mat, v: &Mat) -> Result<f64, LinalgError> {
+    linalg::check_square(v, a.nrows(), "V")?;
+    linalg::check_finite(v, "V")?;
+    let cost = (p * v).trace();
+    if !cost.is_finite() {
+        return Err(LinalgError::NonFinite {
+            what: "J* = tr(P* V)",
+        });
+    }
+    Ok(cost)
+}
+
 /// The nominal design of a validated problem, in its time domain and with its cross weight:
 /// [`lqr`] (or the CARE with cross term, `K* = -R^-1 (B'P* + N')`) in continuous time,
 /// [`dlqr`] in discrete time.
@@ -57,24 +67,7 @@ pub fn lqr_for(problem: &crate::model::Problem) -> Result<Lqr, LinalgError> {
     match problem.time_domain {
         TimeDomain::Continuous => match &problem.cross {
             None => lqr(a, b, q, r, v),
-            Some(nw) => {
-                let sol = linalg::care_cross(a, b, q, r, nw)?;
-                let cost = (&sol.x * v).trace();
-                if !cost.is_finite() {
-                    return Err(LinalgError::NonFinite {
-                        what: "J* = tr(P* V)",
-                    });
-                }
-                Ok(Lqr {
-                    k: -&sol.gain,
-                    p: sol.x,
-                    cost,
-                    riccati_residual: sol.residual,
-                    max_real_closed_loop: sol.max_real_closed_loop,
-                    time_domain: TimeDomain::Continuous,
-                    spectral_radius: None,
-                })
-            }
+            Some(nw) => continuous(linalg::care_cross(a, b, q, r, nw)?, a, v),
         },
         TimeDomain::Discrete { .. } => {
             let d = dlqr(a, b, q, r, problem.cross.as_ref(), v)?;
@@ -127,8 +120,7 @@ pub fn dlqr(
     v: &Mat,
 ) -> Result<Dlqr, LinalgError> {
     let sol = linalg::dare_with(a, b, q, r, s, &linalg::DareSettings::default())?;
-    linalg::check_square(v, a.nrows(), "V")?;
-    linalg::check_finite(v, "V")?;
+    let cost = optimal_cost(&sol.x, a, v)?;
     let rx = linalg::symmetrize(&(r + b.transpose() * &sol.x * b));
     let ev = linalg::sym_eigenvalues(&rx);
     if let (Some(&max), Some(&min)) = (ev.first(), ev.last())
@@ -138,12 +130,6 @@ pub fn dlqr(
             what: "R + B'P*B",
             kind: "",
             min_eig: min,
-        });
-    }
-    let cost = (&sol.x * v).trace();
-    if !cost.is_finite() {
-        return Err(LinalgError::NonFinite {
-            what: "J* = tr(P* V)",
         });
     }
     Ok(Dlqr {

@@ -44,8 +44,8 @@ pub fn closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Mat {
     a + b * k
 }
 
-/// Check that `K` is `m x n`, finite, and that `A + BK` is Hurwitz; returns `(A + BK, max Re)`.
-pub fn stabilizing_closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Result<(Mat, f64), AnalysisError> {
+/// `A + BK` after checking that `K` is `m x n` and finite.
+fn checked_closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Result<Mat, AnalysisError> {
     if k.nrows() != b.ncols() || k.ncols() != a.nrows() {
         return Err(AnalysisError::GainShape {
             expected: format!("{}x{}", b.ncols(), a.nrows()),
@@ -53,7 +53,12 @@ pub fn stabilizing_closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Result<(Mat, f64), 
         });
     }
     linalg::check_finite(k, "K")?;
-    let m = closed_loop(a, b, k);
+    Ok(closed_loop(a, b, k))
+}
+
+/// Check that `K` is `m x n`, finite, and that `A + BK` is Hurwitz; returns `(A + BK, max Re)`.
+pub fn stabilizing_closed_loop(a: &Mat, b: &Mat, k: &Mat) -> Result<(Mat, f64), AnalysisError> {
+    let m = checked_closed_loop(a, b, k)?;
     let max_real = linalg::max_real_eigenvalue(&m);
     if !(max_real < 0.0) {
         return Err(AnalysisError::NotHurwitz { max_real });
@@ -268,6 +273,12 @@ pub fn evaluate(
 }
 
 /// [`evaluate`] with another sensing matrix `c` (Proposition 3 certificates).
+///
+/// Continuous time: one factorisation of `A + BK` for the Lyapunov equations of `P` (eq. (3)),
+/// `W` (eq. (5)), `W_eps` and Lemma 1's `P~`. Discrete time: the Stein equations
+/// `P = M'PM + Q_K`, `W = M'WM + C'C`, `W_eps = M'W_eps M + C'C + eps I` and, for the excess
+/// without cancellation, identity (I2) of `docs/discrete-time.md`:
+/// `P~ = M'P~M + K~'(R + B'P*B)K~`, `tr((P - P*) V) = tr(P~ V)`, `K~ = K - K*`.
 pub fn evaluate_with(
     problem: &Problem,
     lqr: &Lqr,
@@ -275,119 +286,85 @@ pub fn evaluate_with(
     epsilon: Option<f64>,
     c: &Mat,
 ) -> Result<GainMetrics, AnalysisError> {
-    if problem.is_discrete() {
-        return evaluate_discrete(problem, lqr, k, epsilon, c);
-    }
-    let (m, max_real) = stabilizing_closed_loop(&problem.a, &problem.b, k)?;
-    // One factorisation of A + BK for the four equations (P, W, P~, W_eps).
-    let solver = linalg::LyapunovSolver::adjoint(&m)?;
-    let p = solver.solve(&stage_weight(
-        k,
-        &problem.q,
-        &problem.r,
-        problem.cross.as_ref(),
-    ))?;
-    let w = solver.solve(&gramian_rhs(c, 0.0))?;
-    let v = &problem.v;
-    let lq_cost = (&p.x * v).trace();
-    let pt = solver.solve(&lemma1_rhs(k, &lqr.k, &problem.r))?;
-    let lq_excess = (&pt.x * v).trace();
-    let mut lyap_res = p.residual.max(w.residual).max(pt.residual);
-    let trace_weps_inv_vinv = match epsilon {
-        Some(eps) => {
-            let we = solver.solve(&gramian_rhs(c, eps))?;
-            lyap_res = lyap_res.max(we.residual);
-            trace_inverse(&we.x, v)
-        }
-        None => None,
-    };
-    let n = problem.n();
-    let eye = Mat::identity(n, n);
-    Ok(GainMetrics {
-        time_domain: TimeDomain::Continuous,
-        dt: None,
-        k: k.clone(),
-        closed_loop_eigenvalues: linalg::closed_loop_eigenvalues(&m).unwrap_or_default(),
-        closed_loop: m,
-        lq_excess,
-        lq_cost,
-        lq_cost_optimal: lqr.cost,
-        trace_wv: (&w.x * v).trace(),
-        trace_w: w.x.trace(),
-        trace_winv_vinv: trace_inverse(&w.x, v),
-        trace_winv: trace_inverse(&w.x, &eye),
-        trace_weps_inv_vinv,
-        epsilon,
-        gramian_eigenvalues: linalg::sym_eigenvalues(&w.x),
-        p: p.x,
-        w: w.x,
-        evidence: Evidence {
-            riccati_residual: lqr.riccati_residual,
-            lyapunov_residual: lyap_res,
-            max_real_closed_loop_eigenvalue: max_real,
-            spectral_radius: None,
-        },
-    })
+    type Solve = Box<dyn Fn(&Mat) -> Result<(Mat, f64), LinalgError>>;
+    let (m, r_lemma, stability, solve): (Mat, Mat, (f64, Option<f64>), Solve) =
+        if problem.is_discrete() {
+            let (m, rho) = schur_stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+            let solver = linalg::SteinSolver::adjoint(&m)?;
+            let stability = (linalg::max_real_eigenvalue(&m), Some(rho));
+            let r_hat = discrete_r_hat(problem, &lqr.p);
+            let solve = Box::new(move |q: &Mat| solver.solve(q).map(|s| (s.x, s.residual)));
+            (m, r_hat, stability, solve)
+        } else {
+            let (m, max_real) = stabilizing_closed_loop(&problem.a, &problem.b, k)?;
+            let solver = linalg::LyapunovSolver::adjoint(&m)?;
+            let solve = Box::new(move |q: &Mat| solver.solve(q).map(|s| (s.x, s.residual)));
+            (m, problem.r.clone(), (max_real, None), solve)
+        };
+    assemble(problem, lqr, k, epsilon, c, m, &r_lemma, stability, solve)
 }
 
-/// [`evaluate_with`] for a discrete plant: the Stein equations `P = M'PM + Q_K`,
-/// `W = M'WM + C'C`, `W_eps = M'W_eps M + C'C + eps I` and, for the excess without
-/// cancellation, identity (I2) of `docs/discrete-time.md`:
-/// `P~ = M'P~M + K~'(R + B'P*B)K~`, `tr((P - P*) V) = tr(P~ V)`, `K~ = K - K*`.
-fn evaluate_discrete(
+/// The metrics of both time domains from one factorised solver of the closed loop `m`'s
+/// (Lyapunov or Stein) equation: `solve(Q)` returns `(X, residual)` for the right side `Q`;
+/// `r_lemma` is Lemma 1's input weight (`R`, or `R + B'P*B` in discrete time) and `stability`
+/// the largest real part of an eigenvalue of `m` and, in discrete time, its spectral radius.
+#[allow(clippy::too_many_arguments)]
+fn assemble(
     problem: &Problem,
     lqr: &Lqr,
     k: &Mat,
     epsilon: Option<f64>,
     c: &Mat,
+    m: Mat,
+    r_lemma: &Mat,
+    stability: (f64, Option<f64>),
+    solve: impl Fn(&Mat) -> Result<(Mat, f64), LinalgError>,
 ) -> Result<GainMetrics, AnalysisError> {
-    let (m, rho) = schur_stabilizing_closed_loop(&problem.a, &problem.b, k)?;
-    let solver = linalg::SteinSolver::adjoint(&m)?;
-    let p = solver.solve(&stage_weight(
+    let (p, p_res) = solve(&stage_weight(
         k,
         &problem.q,
         &problem.r,
         problem.cross.as_ref(),
     ))?;
-    let w = solver.solve(&gramian_rhs(c, 0.0))?;
+    let (w, w_res) = solve(&gramian_rhs(c, 0.0))?;
     let v = &problem.v;
-    let r_hat = discrete_r_hat(problem, &lqr.p);
-    let pt = solver.solve(&lemma1_rhs(k, &lqr.k, &r_hat))?;
-    let mut res = p.residual.max(w.residual).max(pt.residual);
+    let (pt, pt_res) = solve(&lemma1_rhs(k, &lqr.k, r_lemma))?;
+    let mut residual = p_res.max(w_res).max(pt_res);
     let trace_weps_inv_vinv = match epsilon {
         Some(eps) => {
-            let we = solver.solve(&gramian_rhs(c, eps))?;
-            res = res.max(we.residual);
-            trace_inverse(&we.x, v)
+            let (we, we_res) = solve(&gramian_rhs(c, eps))?;
+            residual = residual.max(we_res);
+            trace_inverse(&we, v)
         }
         None => None,
     };
     let n = problem.n();
     let eye = Mat::identity(n, n);
+    let (max_real, spectral_radius) = stability;
     Ok(GainMetrics {
         time_domain: problem.time_domain,
         dt: problem.time_domain.dt(),
         k: k.clone(),
         closed_loop_eigenvalues: linalg::closed_loop_eigenvalues(&m).unwrap_or_default(),
-        lq_excess: (&pt.x * v).trace(),
-        lq_cost: (&p.x * v).trace(),
+        closed_loop: m,
+        lq_excess: (&pt * v).trace(),
+        lq_cost: (&p * v).trace(),
         lq_cost_optimal: lqr.cost,
-        trace_wv: (&w.x * v).trace(),
-        trace_w: w.x.trace(),
-        trace_winv_vinv: trace_inverse(&w.x, v),
-        trace_winv: trace_inverse(&w.x, &eye),
+        trace_wv: (&w * v).trace(),
+        trace_w: w.trace(),
+        trace_winv_vinv: trace_inverse(&w, v),
+        trace_winv: trace_inverse(&w, &eye),
         trace_weps_inv_vinv,
         epsilon,
-        gramian_eigenvalues: linalg::sym_eigenvalues(&w.x),
+        gramian_eigenvalues: linalg::sym_eigenvalues(&w),
+        p,
+        w,
         evidence: Evidence {
             riccati_residual: lqr.riccati_residual,
-            lyapunov_residual: res,
-            max_real_closed_loop_eigenvalue: linalg::max_real_eigenvalue(&m),
-            spectral_radius: Some(rho),
+            lyapunov_residual: residual,
+            max_real_closed_loop_eigenvalue: max_real,
+            spectral_radius,
         },
-        closed_loop: m,
-        p: p.x,
-        w: w.x,
     })
 }
 
@@ -415,14 +392,7 @@ pub fn schur_stabilizing_closed_loop(
     b: &Mat,
     k: &Mat,
 ) -> Result<(Mat, f64), AnalysisError> {
-    if k.nrows() != b.ncols() || k.ncols() != a.nrows() {
-        return Err(AnalysisError::GainShape {
-            expected: format!("{}x{}", b.ncols(), a.nrows()),
-            got: format!("{}x{}", k.nrows(), k.ncols()),
-        });
-    }
-    linalg::check_finite(k, "K")?;
-    let m = closed_loop(a, b, k);
+    let m = checked_closed_loop(a, b, k)?;
     let rho = spectral_radius(&m);
     if !(rho < 1.0) {
         return Err(LinalgError::NotSchurStable {

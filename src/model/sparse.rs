@@ -223,11 +223,7 @@ fn sparse_problem(
         ),
     };
     p.check_keys(table, "")?;
-    let name = match table.get("name") {
-        None => None,
-        Some(Value::String(s)) => Some(s.clone()),
-        Some(other) => return Err(p.wrong_type("name", "a string", other)),
-    };
+    let name = p.name(table)?;
     if table.contains_key("simulation") {
         return Err(unsupported(
             "simulation",
@@ -256,24 +252,7 @@ fn sparse_problem(
 
     let adversary = p.required_table(table, "adversary")?;
     p.check_keys(adversary, "adversary")?;
-    let c = match (adversary.get("C"), adversary.get("states")) {
-        (Some(_), Some(_)) => {
-            return Err(ModelError::Conflict {
-                file: file.to_string(),
-                key: "adversary".into(),
-                message: "give exactly one of `C` and `states`, not both".into(),
-            });
-        }
-        (Some(cv), None) => p.matrix(cv, "adversary.C")?,
-        (None, Some(sv)) => p.states(sv, n)?,
-        (None, None) => {
-            return Err(ModelError::MissingKey {
-                file: file.to_string(),
-                key: "adversary.C".into(),
-                hint: " (give the sensing matrix `C`, or `states = [...]`)".into(),
-            });
-        }
-    };
+    let c = p.sensing(adversary, n)?;
     check_entries(file, &c, "adversary.C")?;
     if c.ncols() != n {
         return Err(ModelError::Dimension {
@@ -319,10 +298,7 @@ fn sparse_problem(
     }
     let r = symmetric(file, r, "weights.R")?;
     check_pd(file, &r, "weights.R")?;
-    let design = match p.optional_table(table, "design")? {
-        None => DesignDefaults::default(),
-        Some(t) => p.design(t)?,
-    };
+    let design = p.design_table(table)?;
     check_design(file, &design)?;
 
     let screen = n <= SCREEN_MAX_N_GENERAL

@@ -46,11 +46,7 @@ impl Problem {
     ) -> Result<Problem, ModelError> {
         let p = Parser { file: origin, base };
         p.check_keys(table, "")?;
-        let name = match table.get("name") {
-            None => None,
-            Some(Value::String(s)) => Some(s.clone()),
-            Some(other) => return Err(p.wrong_type("name", "a string", other)),
-        };
+        let name = p.name(table)?;
 
         let plant = p.required_table(table, "plant")?;
         p.check_keys(plant, "plant")?;
@@ -70,26 +66,7 @@ impl Problem {
 
         let adversary = p.required_table(table, "adversary")?;
         p.check_keys(adversary, "adversary")?;
-        let c = match (adversary.get("C"), adversary.get("states")) {
-            (Some(_), Some(_)) => {
-                return Err(ModelError::Conflict {
-                    file: origin.to_string(),
-                    key: "adversary".into(),
-                    message: "give exactly one of `C` and `states`, not both".into(),
-                });
-            }
-            (Some(cv), None) => p.matrix(cv, "adversary.C")?,
-            (None, Some(sv)) => p.states(sv, n)?,
-            (None, None) => {
-                return Err(ModelError::MissingKey {
-                    file: origin.to_string(),
-                    key: "adversary.C".into(),
-                    hint: " (give the sensing matrix `C`, or `states = [...]`, the 1-based \
-                           indices of the states the adversary measures)"
-                        .into(),
-                });
-            }
-        };
+        let c = p.sensing(adversary, n)?;
 
         let weights = p.required_table(table, "weights")?;
         p.check_keys(weights, "weights")?;
@@ -107,10 +84,7 @@ impl Problem {
             .map(|nv| p.matrix(nv, "weights.N"))
             .transpose()?;
 
-        let design = match p.optional_table(table, "design")? {
-            None => DesignDefaults::default(),
-            Some(t) => p.design(t)?,
-        };
+        let design = p.design_table(table)?;
         let simulation = match p.optional_table(table, "simulation")? {
             None => SimulationDefaults::default(),
             Some(t) => p.simulation(t)?,
@@ -242,6 +216,43 @@ pub(super) fn parse_table(text: &str, origin: &str) -> Result<Table, ModelError>
 }
 
 impl Parser<'_> {
+    /// The optional top-level `name` (a string).
+    pub(super) fn name(&self, table: &Table) -> Result<Option<String>, ModelError> {
+        match table.get("name") {
+            None => Ok(None),
+            Some(Value::String(s)) => Ok(Some(s.clone())),
+            Some(other) => Err(self.wrong_type("name", "a string", other)),
+        }
+    }
+
+    /// The adversary's sensing matrix: `[adversary] C`, or `states` (exactly one of them).
+    pub(super) fn sensing(&self, adversary: &Table, n: usize) -> Result<Mat, ModelError> {
+        match (adversary.get("C"), adversary.get("states")) {
+            (Some(_), Some(_)) => Err(ModelError::Conflict {
+                file: self.file.to_string(),
+                key: "adversary".into(),
+                message: "give exactly one of `C` and `states`, not both".into(),
+            }),
+            (Some(cv), None) => self.matrix(cv, "adversary.C"),
+            (None, Some(sv)) => self.states(sv, n),
+            (None, None) => Err(ModelError::MissingKey {
+                file: self.file.to_string(),
+                key: "adversary.C".into(),
+                hint: " (give the sensing matrix `C`, or `states = [...]`, the 1-based \
+                       indices of the states the adversary measures)"
+                    .into(),
+            }),
+        }
+    }
+
+    /// The optional `[design]` table's defaults.
+    pub(super) fn design_table(&self, table: &Table) -> Result<DesignDefaults, ModelError> {
+        match self.optional_table(table, "design")? {
+            None => Ok(DesignDefaults::default()),
+            Some(t) => self.design(t),
+        }
+    }
+
     pub(super) fn wrong_type(&self, key: &str, expected: &str, found: &Value) -> ModelError {
         ModelError::WrongType {
             file: self.file.to_string(),
