@@ -193,7 +193,7 @@ pub fn solve_dual(
 
     // Bracket: lo has f >= 0 (too much excess, nu too small), hi has f <= 0.
     let first = eval(scale.ln(), &mut solves)?;
-    let (mut lo, mut hi) = if f(&first) >= 0.0 {
+    let (lo, hi) = if f(&first) >= 0.0 {
         let mut lo = first;
         loop {
             if lo.s >= s_hi {
@@ -256,47 +256,15 @@ pub fn solve_dual(
         }
     };
 
-    // Illinois regula falsi on the bracket.
-    let (mut flo, mut fhi) = (f(&lo), f(&hi));
-    let mut best = if flo.abs() < fhi.abs() {
-        lo.clone()
-    } else {
-        hi.clone()
-    };
-    let mut iterations = 0usize;
-    let mut converged = f(&best).abs() <= tol;
-    let mut side = 0i8;
-    while !converged && iterations < settings.max_iterations {
-        iterations += 1;
-        let mut s = hi.s - fhi * (hi.s - lo.s) / (fhi - flo);
-        if !(s > lo.s && s < hi.s) {
-            s = 0.5 * (lo.s + hi.s);
-        }
-        let p = eval(s, &mut solves)?;
-        let fp = f(&p);
-        if fp.abs() < f(&best).abs() {
-            best = p.clone();
-        }
-        if fp.abs() <= tol || (hi.s - lo.s).abs() <= 1e-15 * hi.s.abs().max(1.0) {
-            converged = true;
-            break;
-        }
-        if fp > 0.0 {
-            lo = p;
-            flo = fp;
-            if side == -1 {
-                fhi *= 0.5;
-            }
-            side = -1;
-        } else {
-            hi = p;
-            fhi = fp;
-            if side == 1 {
-                flo *= 0.5;
-            }
-            side = 1;
-        }
-    }
+    // Brent's method on the bracket, as the continuous search's fallback.
+    let (_, best, iterations, converged) = super::root::brent(
+        (lo.s, lo),
+        (hi.s, hi),
+        &f,
+        tol,
+        settings.max_iterations,
+        &mut |s| eval(s, &mut solves),
+    )?;
     let status = if converged {
         Status::Converged
     } else {

@@ -133,13 +133,7 @@ pub(super) fn solve_dense(
         status,
         constraint_slack: slack,
         dual_multiplier: d.dual_multiplier,
-        solver: SolverInfo {
-            iterations: d.iterations,
-            primal_residual: None,
-            dual_residual: None,
-            solve_seconds: d.solve_seconds,
-            riccati_solves: Some(d.riccati_solves),
-        },
+        solver: SolverInfo::dual(d.iterations, d.solve_seconds, d.riccati_solves),
         metrics: m,
         history: None,
         notes,
@@ -258,29 +252,13 @@ impl LowRankGainEvidence {
 }
 
 /// A Problem 1 design of a sparse problem by the low-rank dual search, under the JSON keys of
-/// [`DesignResult`] (module docs).
-#[derive(Debug, Clone, Serialize)]
-pub struct LowRankResult {
-    /// Always Problem 1.
-    pub objective: Objective,
-    /// Always [`Method::DualLowRank`].
-    pub method: Method,
-    /// Trade-off parameter (absolute).
-    pub lambda: f64,
-    /// How the search stopped ([`Status::Converged`] only when certified).
-    pub status: Status,
-    /// `lambda - tr((P - P*) V)`.
-    pub constraint_slack: f64,
-    /// `nu*`.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub dual_multiplier: Option<f64>,
-    /// Solver statistics.
-    pub solver: SolverInfo,
-    /// The metrics of the designed gain.
-    #[serde(flatten)]
-    pub metrics: LowRankMetrics,
-    /// Remarks.
-    pub notes: Vec<String>,
+/// [`DesignResult`] (module docs): always Problem 1 by [`Method::DualLowRank`], no history.
+pub type LowRankResult = DesignResult<LowRankMetrics>;
+
+impl super::CheckedMetrics for LowRankMetrics {
+    fn evidence_reasons(&self) -> Vec<Reason> {
+        self.evidence.check()
+    }
 }
 
 impl LowRankResult {
@@ -293,13 +271,7 @@ impl LowRankResult {
             status: d.status,
             constraint_slack: d.constraint_slack,
             dual_multiplier: d.dual_multiplier,
-            solver: SolverInfo {
-                iterations: d.iterations,
-                primal_residual: None,
-                dual_residual: None,
-                solve_seconds: d.solve_seconds,
-                riccati_solves: Some(d.riccati_solves),
-            },
+            solver: SolverInfo::dual(d.iterations, d.solve_seconds, d.riccati_solves),
             metrics: LowRankMetrics {
                 k: d.k,
                 closed_loop: None,
@@ -319,21 +291,9 @@ impl LowRankResult {
                 storage: "sparse",
                 n,
             },
+            history: None,
             notes: d.notes,
         }
-    }
-
-    /// The certification rule: converged (the low-rank search's own rule: constraint met, the
-    /// two routes to `J_s` in agreement) and every residual within [`RESIDUAL_LIMIT`].
-    pub fn verdict(&self) -> Verdict {
-        let mut reasons = Vec::new();
-        if !self.status.is_certified() {
-            reasons.push(Reason::Status {
-                status: self.status.name().to_string(),
-            });
-        }
-        reasons.extend(self.metrics.evidence.check());
-        Verdict::from_reasons(reasons)
     }
 }
 

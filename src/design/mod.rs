@@ -15,6 +15,7 @@ pub mod discrete;
 pub mod discrete_gradient;
 pub mod gradient;
 pub mod lowrank;
+pub(crate) mod root;
 pub mod spec;
 pub mod trace_dual;
 pub mod trace_inverse_ccp;
@@ -263,9 +264,11 @@ pub struct IterationRecord {
 }
 
 /// The result of a design, with its evidence. Serialises to the JSON of `advobs design`:
-/// the `advobs lqr` keys for the designed `K` plus the keys below.
+/// the `advobs lqr` keys for the designed `K` plus the keys below. `M` is the metrics of the
+/// designed gain: dense [`GainMetrics`], or [`lowrank::LowRankMetrics`] for a sparse problem
+/// ([`LowRankResult`]).
 #[derive(Debug, Clone, Serialize)]
-pub struct DesignResult {
+pub struct DesignResult<M = GainMetrics> {
     /// The problem solved.
     pub objective: Objective,
     /// The algorithm.
@@ -283,7 +286,7 @@ pub struct DesignResult {
     pub solver: SolverInfo,
     /// The metrics of the designed gain.
     #[serde(flatten)]
-    pub metrics: GainMetrics,
+    pub metrics: M,
     /// Per-iteration history (iterative methods).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub history: Option<Vec<IterationRecord>>,
@@ -291,11 +294,23 @@ pub struct DesignResult {
     pub notes: Vec<String>,
 }
 
-impl DesignResult {
+/// The metrics of a designed gain that check their own evidence (residuals, stability).
+pub trait CheckedMetrics {
+    /// The checks of [`crate::verdict`] the evidence fails (empty: it passes).
+    fn evidence_reasons(&self) -> Vec<Reason>;
+}
+
+impl CheckedMetrics for GainMetrics {
+    fn evidence_reasons(&self) -> Vec<Reason> {
+        self.evidence.check()
+    }
+}
+
+impl<M: CheckedMetrics> DesignResult<M> {
     /// The certification rule: converged status, and the evidence of the designed gain within
-    /// the limits of [`crate::verdict`] (residuals, stability). The CLI's `Status:` line and
-    /// exit code, the Python package's `.certified` and the sweep's per-point status all come
-    /// from here.
+    /// the limits of [`crate::verdict`] (residuals, stability; for a sparse problem also the
+    /// two routes to `J_s` in agreement). The CLI's `Status:` line and exit code, the Python
+    /// package's `.certified` and the sweep's per-point status all come from here.
     pub fn verdict(&self) -> Verdict {
         let mut reasons = Vec::new();
         if !self.status.is_certified() {
@@ -303,8 +318,21 @@ impl DesignResult {
                 status: self.status.name().to_string(),
             });
         }
-        reasons.extend(self.metrics.evidence.check());
+        reasons.extend(self.metrics.evidence_reasons());
         Verdict::from_reasons(reasons)
+    }
+}
+
+impl SolverInfo {
+    /// The statistics of a dual search: iterations, seconds, Riccati solves (no conic solver).
+    pub fn dual(iterations: usize, solve_seconds: f64, riccati_solves: usize) -> Self {
+        SolverInfo {
+            iterations,
+            primal_residual: None,
+            dual_residual: None,
+            solve_seconds,
+            riccati_solves: Some(riccati_solves),
+        }
     }
 }
 

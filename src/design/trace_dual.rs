@@ -396,9 +396,11 @@ pub fn solve(
                 "dual search: Newton on ln nu did not converge in {iterations} steps; Brent's \
                  method on the bracket"
             ));
-            let (b, its, ok) = brent(pa, pb, &f, tol, settings.max_iterations, &mut |s| {
-                eval(s, &mut solves)
-            })?;
+            let (pa, pb) = ((pa.s, pa), (pb.s, pb));
+            let (_, b, its, ok) =
+                super::root::brent(pa, pb, &f, tol, settings.max_iterations, &mut |s| {
+                    eval(s, &mut solves)
+                })?;
             best = b;
             iterations += its;
             converged = ok;
@@ -431,72 +433,6 @@ pub fn solve(
         (solves, iterations, start),
         notes,
     )
-}
-
-/// Brent's method on `[pa.s, pb.s]` (`f(pa) >= 0 >= f(pb)`): the best point, the iterations and
-/// whether it converged.
-fn brent(
-    mut pa: Point,
-    mut pb: Point,
-    f: &impl Fn(&Point) -> f64,
-    tol: f64,
-    max_iterations: usize,
-    eval: &mut impl FnMut(f64) -> Result<Point, LinalgError>,
-) -> Result<(Point, usize, bool), DesignError> {
-    let (mut a, mut b) = (pa.s, pb.s);
-    let (mut fa, mut fb) = (f(&pa), f(&pb));
-    if fa.abs() < fb.abs() {
-        std::mem::swap(&mut a, &mut b);
-        std::mem::swap(&mut fa, &mut fb);
-        std::mem::swap(&mut pa, &mut pb);
-    }
-    let (mut c, mut fc) = (a, fa);
-    let mut d = b - a;
-    let mut mflag = true;
-    let mut iterations = 0;
-    let mut converged = fb.abs() <= tol;
-    while !converged && iterations < max_iterations {
-        iterations += 1;
-        let mut s = if fa != fc && fb != fc {
-            a * fb * fc / ((fa - fb) * (fa - fc))
-                + b * fa * fc / ((fb - fa) * (fb - fc))
-                + c * fa * fb / ((fc - fa) * (fc - fb))
-        } else {
-            b - fb * (b - a) / (fb - fa)
-        };
-        let lo = ((3.0 * a + b) / 4.0).min(b);
-        let hi = ((3.0 * a + b) / 4.0).max(b);
-        let bisect = !(s > lo && s < hi)
-            || (mflag && (s - b).abs() >= (b - c).abs() / 2.0)
-            || (!mflag && (s - b).abs() >= (c - d).abs() / 2.0)
-            || (mflag && (b - c).abs() < 1e-14)
-            || (!mflag && (c - d).abs() < 1e-14);
-        if bisect {
-            s = (a + b) / 2.0;
-        }
-        mflag = bisect;
-        let ps = eval(s)?;
-        let fs = f(&ps);
-        d = c;
-        c = b;
-        fc = fb;
-        if fa * fs < 0.0 {
-            b = s;
-            fb = fs;
-            pb = ps;
-        } else {
-            a = s;
-            fa = fs;
-            pa = ps;
-        }
-        if fa.abs() < fb.abs() {
-            std::mem::swap(&mut a, &mut b);
-            std::mem::swap(&mut fa, &mut fb);
-            std::mem::swap(&mut pa, &mut pb);
-        }
-        converged = fb.abs() <= tol || (a - b).abs() <= 1e-15 * b.abs().max(1.0);
-    }
-    Ok((pb, iterations, converged))
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -545,60 +545,15 @@ pub fn solve(
         }
     }
 
-    // Brent's method on [a, b] (f(a) >= 0 >= f(b)), exactly as the dense search.
-    let (mut fa, mut fb) = (f(&pa), f(&pb));
-    if fa.abs() < fb.abs() {
-        std::mem::swap(&mut a, &mut b);
-        std::mem::swap(&mut fa, &mut fb);
-        std::mem::swap(&mut pa, &mut pb);
-    }
-    let (mut c, mut fc) = (a, fa);
-    let mut d = b - a;
-    let mut mflag = true;
-    let mut iterations = 0;
-    let tol = settings.tolerance;
-    let mut converged = fb.abs() <= tol;
-    while !converged && iterations < settings.max_iterations {
-        iterations += 1;
-        let mut s = if fa != fc && fb != fc {
-            a * fb * fc / ((fa - fb) * (fa - fc))
-                + b * fa * fc / ((fb - fa) * (fb - fc))
-                + c * fa * fb / ((fc - fa) * (fc - fb))
-        } else {
-            b - fb * (b - a) / (fb - fa)
-        };
-        let lo = ((3.0 * a + b) / 4.0).min(b);
-        let hi = ((3.0 * a + b) / 4.0).max(b);
-        let bisect = !(s > lo && s < hi)
-            || (mflag && (s - b).abs() >= (b - c).abs() / 2.0)
-            || (!mflag && (s - b).abs() >= (c - d).abs() / 2.0)
-            || (mflag && (b - c).abs() < 1e-14)
-            || (!mflag && (c - d).abs() < 1e-14);
-        if bisect {
-            s = (a + b) / 2.0;
-        }
-        mflag = bisect;
-        let ps = search.eval(s)?;
-        let fs = f(&ps);
-        d = c;
-        c = b;
-        fc = fb;
-        if fa * fs < 0.0 {
-            b = s;
-            fb = fs;
-            pb = ps;
-        } else {
-            a = s;
-            fa = fs;
-            pa = ps;
-        }
-        if fa.abs() < fb.abs() {
-            std::mem::swap(&mut a, &mut b);
-            std::mem::swap(&mut fa, &mut fb);
-            std::mem::swap(&mut pa, &mut pb);
-        }
-        converged = fb.abs() <= tol || (a - b).abs() <= 1e-15 * b.abs().max(1.0);
-    }
+    // Brent's method on [a, b] (f(a) >= 0 >= f(b)), as the dense search.
+    let (_, pb, iterations, converged) = crate::design::root::brent(
+        (a, pa),
+        (b, pb),
+        &f,
+        settings.tolerance,
+        settings.max_iterations,
+        &mut |s| search.eval(s),
+    )?;
     let status = if converged {
         Status::Converged
     } else {

@@ -278,21 +278,10 @@ impl Problem {
         time_domain: TimeDomain,
         cross: Option<Mat>,
     ) -> Result<Problem, ModelError> {
-        validate(
-            &self.origin,
-            self.name.clone(),
-            self.a.clone(),
-            self.b.clone(),
-            self.c.clone(),
-            self.q.clone(),
-            self.r.clone(),
-            self.v.clone(),
-            self.design.clone(),
-            self.simulation.clone(),
-            time_domain,
-            cross,
-            self.v_semidefinite,
-        )
+        let mut raw = self.clone();
+        raw.time_domain = time_domain;
+        raw.cross = cross;
+        validate(raw)
     }
 
     /// `true` for a discrete-time plant (`[plant] dt`).
@@ -343,8 +332,23 @@ impl Problem {
         v: Mat,
         design: DesignDefaults,
     ) -> Result<Problem, ModelError> {
-        validate(
+        validate(Problem::unvalidated(
             origin,
+            name,
+            [a, b, c, q, r, v],
+            design,
+        ))
+    }
+
+    /// The problem of the matrices `[A, B, C, Q, R, V]` before [`validate`]: continuous time, no
+    /// cross weight, default simulation settings, `V` required definite.
+    pub(super) fn unvalidated(
+        origin: &str,
+        name: Option<String>,
+        [a, b, c, q, r, v]: [Mat; 6],
+        design: DesignDefaults,
+    ) -> Problem {
+        Problem {
             name,
             a,
             b,
@@ -353,11 +357,14 @@ impl Problem {
             r,
             v,
             design,
-            SimulationDefaults::default(),
-            TimeDomain::Continuous,
-            None,
-            false,
-        )
+            simulation: SimulationDefaults::default(),
+            origin: origin.to_string(),
+            // Recomputed by `validate`.
+            controllability: Controllability::Controllable,
+            time_domain: TimeDomain::Continuous,
+            cross: None,
+            v_semidefinite: false,
+        }
     }
 
     /// The same problem with the given simulation settings (validated like the file's

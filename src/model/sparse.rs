@@ -162,21 +162,21 @@ impl SparseProblem {
         }
         let cq = lr.cq();
         let e = lr.e();
-        validate(
+        let mut raw = Problem::unvalidated(
             &self.origin,
             self.name.clone(),
-            crate::lowrank::sparse::to_dense(lr.a()),
-            lr.b().clone(),
-            lr.c().clone(),
-            crate::linalg::symmetrize(&(cq.transpose() * cq)),
-            lr.r().clone(),
-            crate::linalg::symmetrize(&(e * e.transpose())),
+            [
+                crate::lowrank::sparse::to_dense(lr.a()),
+                lr.b().clone(),
+                lr.c().clone(),
+                crate::linalg::symmetrize(&(cq.transpose() * cq)),
+                lr.r().clone(),
+                crate::linalg::symmetrize(&(e * e.transpose())),
+            ],
             self.design.clone(),
-            super::SimulationDefaults::default(),
-            TimeDomain::Continuous,
-            None,
-            true,
-        )
+        );
+        raw.v_semidefinite = true;
+        validate(raw)
     }
 }
 

@@ -89,21 +89,12 @@ impl Problem {
             None => SimulationDefaults::default(),
             Some(t) => p.simulation(t)?,
         };
-        validate(
-            origin,
-            name,
-            a,
-            b,
-            c,
-            q,
-            r,
-            v,
-            design,
-            simulation,
-            time_domain,
-            cross,
-            v_semidefinite,
-        )
+        let mut raw = Problem::unvalidated(origin, name, [a, b, c, q, r, v], design);
+        raw.simulation = simulation;
+        raw.time_domain = time_domain;
+        raw.cross = cross;
+        raw.v_semidefinite = v_semidefinite;
+        validate(raw)
     }
 
     /// A problem file that [`Problem::from_toml_str`] reads back to this problem (numbers are

@@ -8,22 +8,26 @@ use super::{
 use crate::Mat;
 use crate::linalg::{self, pbh};
 
-#[allow(clippy::too_many_arguments)]
-pub(super) fn validate(
-    file: &str,
-    name: Option<String>,
-    a: Mat,
-    b: Mat,
-    c: Mat,
-    q: Mat,
-    r: Mat,
-    v: Mat,
-    design: DesignDefaults,
-    simulation: SimulationDefaults,
-    time_domain: TimeDomain,
-    cross: Option<Mat>,
-    v_semidefinite: bool,
-) -> Result<Problem, ModelError> {
+/// Validate the matrices and settings of `raw` (messages name `raw.origin` and the file keys);
+/// its `controllability` is found here by the PBH test (whatever `raw` holds is ignored).
+pub(super) fn validate(raw: Problem) -> Result<Problem, ModelError> {
+    let Problem {
+        name,
+        a,
+        b,
+        c,
+        q,
+        r,
+        v,
+        design,
+        simulation,
+        origin,
+        time_domain,
+        cross,
+        v_semidefinite,
+        ..
+    } = raw;
+    let file = origin.as_str();
     for (m, key) in [
         (&a, "plant.A"),
         (&b, "plant.B"),
@@ -87,7 +91,7 @@ pub(super) fn validate(
         v,
         design,
         simulation,
-        origin: file.to_string(),
+        origin,
         controllability,
         time_domain,
         cross,

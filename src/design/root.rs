@@ -1,0 +1,107 @@
+//! Brent's root finder on a bracket, shared by the three dual searches of Problem 1 (dense,
+//! discrete and low-rank: `trace_dual`, `discrete`, `crate::lowrank::dual`), which look for the
+//! multiplier `s = ln nu` where the excess meets `lambda`.
+//!
+//! Written by hand because the searches need the evaluated point (the gain, the Riccati solution
+//! and its evidence), not just the abscissa, and an evaluation that can fail with the caller's
+//! error type; the root-finding crates return only the abscissa of a plain `Fn(f64) -> f64`.
+
+/// Brent's method on the bracket `[a.0, b.0]` with `f(a.1) >= 0 >= f(b.1)` (Brent 1973,
+/// ch. 4: inverse quadratic interpolation or the secant step, bisection when they leave the
+/// bracket or stall). `eval(s)` evaluates a new point at `s`, `f` its signed residual.
+///
+/// Stops when `|f| <= tol` or the bracket has shrunk to `1e-15` relative, or after
+/// `max_iterations` evaluations. Returns the best point's abscissa and the point, the number of
+/// evaluations and whether it converged.
+pub(crate) fn brent<P, E>(
+    a: (f64, P),
+    b: (f64, P),
+    f: &impl Fn(&P) -> f64,
+    tol: f64,
+    max_iterations: usize,
+    eval: &mut impl FnMut(f64) -> Result<P, E>,
+) -> Result<(f64, P, usize, bool), E> {
+    let ((mut a, mut pa), (mut b, mut pb)) = (a, b);
+    let (mut fa, mut fb) = (f(&pa), f(&pb));
+    if fa.abs() < fb.abs() {
+        std::mem::swap(&mut a, &mut b);
+        std::mem::swap(&mut fa, &mut fb);
+        std::mem::swap(&mut pa, &mut pb);
+    }
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut mflag = true;
+    let mut iterations = 0;
+    let mut converged = fb.abs() <= tol;
+    while !converged && iterations < max_iterations {
+        iterations += 1;
+        let mut s = if fa != fc && fb != fc {
+            a * fb * fc / ((fa - fb) * (fa - fc))
+                + b * fa * fc / ((fb - fa) * (fb - fc))
+                + c * fa * fb / ((fc - fa) * (fc - fb))
+        } else {
+            b - fb * (b - a) / (fb - fa)
+        };
+        let lo = ((3.0 * a + b) / 4.0).min(b);
+        let hi = ((3.0 * a + b) / 4.0).max(b);
+        let bisect = !(s > lo && s < hi)
+            || (mflag && (s - b).abs() >= (b - c).abs() / 2.0)
+            || (!mflag && (s - b).abs() >= (c - d).abs() / 2.0)
+            || (mflag && (b - c).abs() < 1e-14)
+            || (!mflag && (c - d).abs() < 1e-14);
+        if bisect {
+            s = (a + b) / 2.0;
+        }
+        mflag = bisect;
+        let ps = eval(s)?;
+        let fs = f(&ps);
+        d = c;
+        c = b;
+        fc = fb;
+        if fa * fs < 0.0 {
+            b = s;
+            fb = fs;
+            pb = ps;
+        } else {
+            a = s;
+            fa = fs;
+            pa = ps;
+        }
+        if fa.abs() < fb.abs() {
+            std::mem::swap(&mut a, &mut b);
+            std::mem::swap(&mut fa, &mut fb);
+            std::mem::swap(&mut pa, &mut pb);
+        }
+        converged = fb.abs() <= tol || (a - b).abs() <= 1e-15 * b.abs().max(1.0);
+    }
+    Ok((b, pb, iterations, converged))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::brent;
+
+    #[test]
+    fn finds_the_cube_root_of_two() {
+        // f(s) = 2 - s^3 on [1, 2]: f(1) = 1 >= 0 >= f(2) = -6; the root is 2^(1/3).
+        let f = |p: &f64| 2.0 - p * p * p;
+        let mut eval = |s: f64| Ok::<f64, ()>(s);
+        let (s, p, its, ok) = brent((1.0, 1.0), (2.0, 2.0), &f, 1e-14, 100, &mut eval).unwrap();
+        assert!(ok && its < 20);
+        assert_eq!(s, p);
+        assert!((s - 2f64.cbrt()).abs() < 1e-13);
+    }
+
+    #[test]
+    fn reports_the_iteration_limit_and_passes_errors_on() {
+        let f = |p: &f64| 2.0 - p * p * p;
+        let mut eval = |s: f64| Ok::<f64, ()>(s);
+        let (_, _, its, ok) = brent((1.0, 1.0), (2.0, 2.0), &f, 0.0, 2, &mut eval).unwrap();
+        assert!(!ok && its == 2);
+        let mut fail = |_: f64| Err::<f64, &str>("no");
+        assert_eq!(
+            brent((1.0, 1.0), (2.0, 2.0), &f, 1e-14, 10, &mut fail).unwrap_err(),
+            "no"
+        );
+    }
+}
