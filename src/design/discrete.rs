@@ -265,15 +265,7 @@ pub fn solve_dual(
         settings.max_iterations,
         &mut |s| eval(s, &mut solves),
     )?;
-    let status = if converged {
-        Status::Converged
-    } else {
-        notes.push(format!(
-            "dual search stopped after {iterations} iterations with |excess/lambda - 1| = {:.2e}",
-            (best.excess / lambda - 1.0).abs()
-        ));
-        Status::MaxIterations
-    };
+    let status = super::root::search_status(converged, iterations, best.excess, lambda, &mut notes);
     let nu = best.s.exp();
     finish(best.k, Some(nu), status, solves, iterations, notes)
 }
@@ -288,17 +280,9 @@ pub fn solve_sdp(
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
     let start = Instant::now();
-    let (a, b, c, q, r, v) = (
-        &problem.a, &problem.b, &problem.c, &problem.q, &problem.r, &problem.v,
-    );
-    let (n, m) = (problem.n(), problem.m());
-    let budget = nominal.cost + lambda;
-    let rh = linalg::sym_sqrt(r);
+    let (a, b, c, v) = (&problem.a, &problem.b, &problem.c, &problem.v);
     let build = || -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError> {
-        let mut model = Model::new();
-        let x = model.mat_var(m, n);
-        let s = model.sym_var(n);
-        let z = model.sym_var(m);
+        let (mut model, x, s, z) = super::trace_sdp::variables(problem);
         let (xe, se, ze) = (x.expr(), s.expr(), z.expr());
         let ms = a * &se + b * &xe;
         let mst = ms.transpose();
@@ -307,13 +291,7 @@ pub fn solve_sdp(
             &[Block::Expr(&s_minus_v), Block::Expr(&ms)],
             &[Block::Expr(&mst), Block::Expr(&se)],
         ]))?;
-        model.less_eq(se.dot(q) + ze.trace(), budget)?;
-        let rx = &rh * &xe;
-        let rxt = rx.transpose();
-        model.psd(&MatExpr::block(&[
-            &[Block::Expr(&ze), Block::Expr(&rx)],
-            &[Block::Expr(&rxt), Block::Expr(&se)],
-        ]))?;
+        super::trace_sdp::cost_lmi(&mut model, problem, nominal.cost + lambda, [&xe, &se, &ze])?;
         model.minimise((c * &se * &c.transpose()).trace())?;
         Ok((model, x, s))
     };
@@ -339,7 +317,8 @@ pub fn solve_sdp(
     r.solver.dual_residual = Some(sol.dual_residual);
     r.solver.riccati_solves = None;
     // The SDP's accuracy, not the root finder's, limits the slack: the continuous SDP's rule.
-    if r.status == Status::NotCertified && r.constraint_slack >= -settings.slack_tolerance * budget
+    if r.status == Status::NotCertified
+        && r.constraint_slack >= -settings.slack_tolerance * (nominal.cost + lambda)
     {
         r.status = Status::Converged;
         r.notes.retain(|n| !n.starts_with("constraint violated"));

@@ -6,6 +6,8 @@
 //! and its evidence), not just the abscissa, and an evaluation that can fail with the caller's
 //! error type; the root-finding crates return only the abscissa of a plain `Fn(f64) -> f64`.
 
+use super::Status;
+
 /// Brent's method on the bracket `[a.0, b.0]` with `f(a.1) >= 0 >= f(b.1)` (Brent 1973,
 /// ch. 4: inverse quadratic interpolation or the secant step, bisection when they leave the
 /// bracket or stall). `eval(s)` evaluates a new point at `s`, `f` its signed residual.
@@ -75,6 +77,25 @@ pub(crate) fn brent<P, E>(
         converged = fb.abs() <= tol || (a - b).abs() <= 1e-15 * b.abs().max(1.0);
     }
     Ok((b, pb, iterations, converged))
+}
+
+/// The status of a dual search that ran `iterations` steps and ended at `excess`:
+/// [`Status::Converged`], or [`Status::MaxIterations`] with a note of how far it was.
+pub(crate) fn search_status(
+    converged: bool,
+    iterations: usize,
+    excess: f64,
+    lambda: f64,
+    notes: &mut Vec<String>,
+) -> Status {
+    if converged {
+        return Status::Converged;
+    }
+    notes.push(format!(
+        "dual search stopped after {iterations} iterations with |excess/lambda - 1| = {:.2e}",
+        (excess / lambda - 1.0).abs()
+    ));
+    Status::MaxIterations
 }
 
 #[cfg(test)]

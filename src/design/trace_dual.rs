@@ -413,15 +413,7 @@ pub fn solve(
             ));
         }
     }
-    let status = if converged {
-        Status::Converged
-    } else {
-        notes.push(format!(
-            "dual search stopped after {iterations} iterations with |excess/lambda - 1| = {:.2e}",
-            (best.excess / lambda - 1.0).abs()
-        ));
-        Status::MaxIterations
-    };
+    let status = super::root::search_status(converged, iterations, best.excess, lambda, &mut notes);
     finish(
         problem,
         nominal,

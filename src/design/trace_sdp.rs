@@ -57,6 +57,42 @@ pub fn solve(
     solve_cancellable(problem, nominal, lambda, settings, None)
 }
 
+/// A model with the variables of both Problem 1 SDPs (Theorem 3 and its discrete twin): `X`
+/// (m x n), `S` and `Z` (symmetric, n x n and m x m).
+pub(crate) fn variables(
+    problem: &Problem,
+) -> (
+    Model,
+    crate::sdp::MatVar,
+    crate::sdp::SymVar,
+    crate::sdp::SymVar,
+) {
+    let (n, m) = (problem.n(), problem.m());
+    let mut model = Model::new();
+    let x = model.mat_var(m, n);
+    let s = model.sym_var(n);
+    let z = model.sym_var(m);
+    (model, x, s, z)
+}
+
+/// The cost constraint shared by both Problem 1 SDPs (Theorem 3): `tr(S Q) + tr(Z) <= budget`
+/// (`budget = J* + lambda`) with `[[Z, R^1/2 X], [X' R^1/2, S]] >= 0`, for `[X, S, Z]`.
+pub(crate) fn cost_lmi(
+    model: &mut Model,
+    problem: &Problem,
+    budget: f64,
+    [xe, se, ze]: [&MatExpr; 3],
+) -> Result<(), DesignError> {
+    model.less_eq(se.dot(&problem.q) + ze.trace(), budget)?;
+    let rx = &linalg::sym_sqrt(&problem.r) * xe;
+    let rxt = rx.transpose();
+    model.psd(&MatExpr::block(&[
+        &[Block::Expr(ze), Block::Expr(&rx)],
+        &[Block::Expr(&rxt), Block::Expr(se)],
+    ]))?;
+    Ok(())
+}
+
 /// [`solve`] that stops at the conic solver's next interior-point iteration once `cancel` is
 /// set ([`DesignError::Cancelled`]: a single SDP has no intermediate result to return).
 pub fn solve_cancellable(
@@ -68,29 +104,14 @@ pub fn solve_cancellable(
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
     let start = Instant::now();
-    let (a, b, c, q, r, v) = (
-        &problem.a, &problem.b, &problem.c, &problem.q, &problem.r, &problem.v,
-    );
-    let (n, m) = (problem.n(), problem.m());
-    let budget = nominal.cost + lambda;
-    let rh = linalg::sym_sqrt(r);
-
+    let (a, b, c, v) = (&problem.a, &problem.b, &problem.c, &problem.v);
     let build = || -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError> {
-        let mut model = Model::new();
-        let x = model.mat_var(m, n);
-        let s = model.sym_var(n);
-        let z = model.sym_var(m);
+        let (mut model, x, s, z) = variables(problem);
         let (xe, se, ze) = (x.expr(), s.expr(), z.expr());
         let lyap_eq =
             a * &se + b * &xe + &se * &a.transpose() + &xe.transpose() * &b.transpose() + v;
         model.mat_eq_zero(&lyap_eq)?;
-        model.less_eq(se.dot(q) + ze.trace(), budget)?;
-        let rx = &rh * &xe;
-        let rxt = rx.transpose();
-        model.psd(&MatExpr::block(&[
-            &[Block::Expr(&ze), Block::Expr(&rx)],
-            &[Block::Expr(&rxt), Block::Expr(&se)],
-        ]))?;
+        cost_lmi(&mut model, problem, nominal.cost + lambda, [&xe, &se, &ze])?;
         model.psd(&ze)?;
         model.psd(&se)?;
         model.minimise((c * &se * &c.transpose()).trace())?;
@@ -102,7 +123,7 @@ pub fn solve_cancellable(
     let met = metrics::evaluate(problem, nominal, &k, settings.epsilon)?;
     let slack = lambda - met.lq_excess;
     let mut status = Status::Converged;
-    if slack < -settings.slack_tolerance * budget {
+    if slack < -settings.slack_tolerance * (nominal.cost + lambda) {
         status = Status::NotCertified;
         notes.push(format!(
             "K = X S^-1 violates the performance constraint: slack {slack:.3e}"

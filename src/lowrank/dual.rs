@@ -554,15 +554,8 @@ pub fn solve(
         settings.max_iterations,
         &mut |s| search.eval(s),
     )?;
-    let status = if converged {
-        Status::Converged
-    } else {
-        notes.push(format!(
-            "dual search stopped after {iterations} iterations with |excess/lambda - 1| = {:.2e}",
-            (pb.excess / lambda - 1.0).abs()
-        ));
-        Status::MaxIterations
-    };
+    let status =
+        crate::design::root::search_status(converged, iterations, pb.excess, lambda, &mut notes);
     let solves = search.solves;
     finish_point(
         &mut search,
