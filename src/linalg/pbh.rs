@@ -53,15 +53,7 @@ fn modes(
     screen: bool,
     symmetric: bool,
 ) -> Result<Vec<(f64, f64)>, LinalgError> {
-    let n = a.nrows();
-    super::check_square(a, n, "A")?;
-    if b.nrows() != n {
-        return Err(LinalgError::Dimension {
-            what: "B",
-            expected: format!("{n} rows"),
-            got: format!("{}x{}", b.nrows(), b.ncols()),
-        });
-    }
+    let n = check_pair(a, b)?;
     super::check_finite(a, "A")?;
     super::check_finite(b, "B")?;
     if n == 0 {
@@ -268,15 +260,7 @@ pub fn is_detectable(a: &Mat, c: &Mat, tol: f64) -> Result<bool, LinalgError> {
 /// Smallest singular value of `[A - l I, B]` divided by `||[A, B]||_F`: the PBH rank margin at
 /// `l = re + i im` (0 means exactly rank deficient).
 pub fn pbh_margin(a: &Mat, b: &Mat, l: (f64, f64)) -> Result<f64, LinalgError> {
-    let n = a.nrows();
-    super::check_square(a, n, "A")?;
-    if b.nrows() != n {
-        return Err(LinalgError::Dimension {
-            what: "B",
-            expected: format!("{n} rows"),
-            got: format!("{}x{}", b.nrows(), b.ncols()),
-        });
-    }
+    let n = check_pair(a, b)?;
     if n == 0 {
         return Ok(f64::INFINITY);
     }
@@ -500,6 +484,20 @@ fn clusters(eig: &[(f64, f64)], radius: f64) -> Vec<Vec<usize>> {
         }
     }
     groups
+}
+
+/// `n` after checking that `A` is square (n x n) and `B` has `n` rows.
+fn check_pair(a: &Mat, b: &Mat) -> Result<usize, LinalgError> {
+    let n = a.nrows();
+    super::check_square(a, n, "A")?;
+    if b.nrows() != n {
+        return Err(LinalgError::Dimension {
+            what: "B",
+            expected: format!("{n} rows"),
+            got: format!("{}x{}", b.nrows(), b.ncols()),
+        });
+    }
+    Ok(n)
 }
 
 #[cfg(test)]

@@ -382,15 +382,7 @@ pub(crate) fn lyap_lr_faer(
     drop(zraw);
     let (residual, floor) = residual_of(pool, op, z.as_ref(), g, res0);
     let accept = settings.check_factor * settings.tolerance.max(floor);
-    if !(residual <= accept) {
-        return Err(LowRankError::Check {
-            what: "LR-ADI",
-            message: format!(
-                "the residual recomputed from the factor, {residual:.3e}, exceeds {accept:.3e} \
-                 (iteration estimate {res:.3e}, rounding floor {floor:.3e})"
-            ),
-        });
-    }
+    LowRankError::check_residual("LR-ADI", residual, accept, res, floor)?;
     Ok(LowRankLyapunov {
         z: super::dense::to_mat(z.as_ref()),
         residual,

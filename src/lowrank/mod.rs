@@ -149,6 +149,30 @@ pub enum LowRankError {
     Failed(String),
 }
 
+impl LowRankError {
+    /// The independent check of a low-rank result: the `residual` recomputed from the factor is
+    /// at most `accept` (NaN fails), else [`LowRankError::Check`] naming the iteration's own
+    /// `estimate` and the rounding `floor`.
+    pub(crate) fn check_residual(
+        what: &'static str,
+        residual: f64,
+        accept: f64,
+        estimate: f64,
+        floor: f64,
+    ) -> Result<(), LowRankError> {
+        if residual <= accept {
+            return Ok(());
+        }
+        Err(LowRankError::Check {
+            what,
+            message: format!(
+                "the residual recomputed from the factor, {residual:.3e}, exceeds {accept:.3e} \
+                 (iteration estimate {estimate:.3e}, rounding floor {floor:.3e})"
+            ),
+        })
+    }
+}
+
 /// Check that `value` is positive and finite.
 pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<f64, LowRankError> {
     if value.is_finite() && value > 0.0 {

@@ -466,15 +466,13 @@ fn finish(
         (res, floor)
     };
     let accept = settings.check_factor * settings.tolerance.max(floor);
-    if !(residual <= accept) {
-        return Err(LowRankError::Check {
-            what: "RADI (low-rank CARE)",
-            message: format!(
-                "the residual recomputed from the factor, {residual:.3e}, exceeds {accept:.3e} \
-                 (iteration estimate {radi_residual:.3e}, rounding floor {floor:.3e})"
-            ),
-        });
-    }
+    LowRankError::check_residual(
+        "RADI (low-rank CARE)",
+        residual,
+        accept,
+        radi_residual,
+        floor,
+    )?;
     Ok(LowRankCare {
         z: to_mat(z.as_ref()),
         k,
