@@ -6,7 +6,7 @@ use advobs::adversary::{
     SinusoidNoise, ackermann, draw_initial_state, place, place_observer, simulate,
     simulate_adversary, simulate_with_noise,
 };
-use advobs::linalg::{care, lyap_adjoint};
+use advobs::linalg::{LinalgError, care, lyap_adjoint};
 use advobs::{Mat, Vector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -416,17 +416,17 @@ fn placement_errors_are_typed() {
     ));
     assert!(matches!(
         place(&a, &b, &[(f64::NAN, 0.0), (-1.0, 0.0)]),
-        Err(PlaceError::NonFinite { .. })
+        Err(PlaceError::Input(LinalgError::NonFinite { .. }))
     ));
     let mut an = a.clone();
     an[(0, 0)] = f64::INFINITY;
     assert!(matches!(
         place(&an, &b, &[(-1.0, 0.0), (-2.0, 0.0)]),
-        Err(PlaceError::NonFinite { what: "A" })
+        Err(PlaceError::Input(LinalgError::NonFinite { what: "A" }))
     ));
     assert!(matches!(
         place(&a, &Mat::zeros(3, 1), &[(-1.0, 0.0), (-2.0, 0.0)]),
-        Err(PlaceError::Dimension { .. })
+        Err(PlaceError::Input(LinalgError::Dimension { .. }))
     ));
     // Input on the first state of a chain x1' = x2: x2 is uncontrollable.
     let b1 = m(&[&[1.0], &[0.0]]);
@@ -460,7 +460,7 @@ fn placement_errors_are_typed() {
             &m(&[&[1.0, 0.0], &[0.0, 1.0]]),
             &[(-1.0, 0.0), (-2.0, 0.0)]
         ),
-        Err(PlaceError::Dimension { .. })
+        Err(PlaceError::Input(LinalgError::Dimension { .. }))
     ));
 }
 
@@ -788,15 +788,23 @@ fn simulation_errors_are_typed() {
     x_nan[2] = f64::NAN;
     assert!(matches!(
         simulate(&s, &l, &x_nan, &ok),
-        Err(SimulationError::NonFinite { what: "x0" })
+        Err(SimulationError::Input(LinalgError::NonFinite {
+            what: "x0"
+        }))
     ));
     assert!(matches!(
         simulate(&s, &Mat::zeros(4, 3), &x0, &ok),
-        Err(SimulationError::Dimension { what: "L", .. })
+        Err(SimulationError::Input(LinalgError::Dimension {
+            what: "L",
+            ..
+        }))
     ));
     assert!(matches!(
         simulate(&s, &l, &Vector::zeros(3), &ok),
-        Err(SimulationError::Dimension { what: "x0", .. })
+        Err(SimulationError::Input(LinalgError::Dimension {
+            what: "x0",
+            ..
+        }))
     ));
     assert!(matches!(
         simulate_adversary(&s, &[(-1.0, 0.0)], &x0, &ok),

@@ -267,10 +267,8 @@ fn methods_and_commands_not_available_in_discrete_time_are_input_errors() {
     assert_eq!(v["time_domain"], "discrete");
     let dir = tempfile::tempdir().unwrap();
     let o = dir.path().to_string_lossy().into_owned();
-    exit2(
-        &["simulate", &d, "--nominal", "--out", &o],
-        &["not available for a discrete-time plant"],
-    );
+    // simulate runs in discrete time (tests/discrete_adversary.rs); compare's default
+    // Problem-2 method is the CCP.
     exit2(
         &["compare", &d, "--lambda", "0.1", "--out", &o],
         &["not available for a discrete-time plant"],

@@ -314,7 +314,15 @@ fn place_with_a_pole_near_f64_max_is_an_error() {
     let poles = [(f64::MAX, -8.0), (f64::MAX, 8.0)];
     // (A, C) is observable: the overflow is met (this call used to panic).
     let r = place::place_observer(&a, &c, &poles);
-    assert!(matches!(r, Err(PlaceError::NonFinite { .. })), "{r:?}");
+    assert!(
+        matches!(
+            r,
+            Err(PlaceError::Input(
+                advobs::linalg::LinalgError::NonFinite { .. }
+            ))
+        ),
+        "{r:?}"
+    );
     // (A, B) is not controllable relative to ||B|| ~ 1e308: refused before that.
     let r = place::place(&a, &b, &poles);
     assert!(matches!(r, Err(PlaceError::Uncontrollable { .. })), "{r:?}");

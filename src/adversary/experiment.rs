@@ -3,16 +3,28 @@
 //! gain under it with the checks that make a run certified, and compare `K*`, Problem 1's and
 //! Problem 2's gains under the same setup. `advobs simulate`, `advobs compare`, the reproduce
 //! engine and the Python package all call these.
+//!
+//! **Both time domains.** A discrete-time plant (`[plant] dt`) is simulated by the exact
+//! recursion of [`super::simulate_sampled`] at its own sample time (the `dt` of the spec, the
+//! continuous integrator's step, does not apply), the adversary's observer poles lie inside the
+//! unit disc, and the evidence is the spectral radius and the Stein residual of the cost matrix.
+//! The default observer poles are the discrete counterpart of the continuous default: there the
+//! poles are `s = 3 l` for the eigenvalues `l` of `A + BK*`; a discrete closed-loop eigenvalue
+//! `mu = exp(l dt)` of a sampled plant corresponds to `l = ln(mu) / dt`, and the map
+//! `z = exp(s dt)` of `s = 3 l` gives `z = mu^3` (a principal-branch-free formula that also
+//! covers eigenvalues with no continuous counterpart, `mu <= 0`). Observer poles given in a
+//! discrete problem file or on the command line are `z`-plane poles; `advobs c2d` maps a
+//! continuous file's poles by `z = exp(s dt)`.
 
 use super::{
-    AdversaryRun, NoiseSettings, Scenario, SimulationError, SimulationSettings, draw_initial_state,
-    simulate_adversary,
+    AdversaryRun, NoiseSettings, Sampled, Scenario, SimulationError, SimulationSettings,
+    draw_initial_state, simulate_adversary, simulate_adversary_sampled,
 };
 use crate::design::{
     self, DesignError, DesignResult, DesignSpec, Hooks, Method, Objective, Status,
 };
 use crate::lqr::Lqr;
-use crate::model::Problem;
+use crate::model::{Problem, TimeDomain};
 use crate::verdict::{Certification, RESIDUAL_LIMIT};
 use crate::{Mat, Vector, linalg, metrics};
 use serde::Serialize;
@@ -38,11 +50,13 @@ pub const DEFAULT_DT: f64 = 0.01;
 pub struct ExperimentSpec {
     /// Poles of the adversary's observer `(re, im)`; default: the file's, else
     /// [`DEFAULT_POLE_FACTOR`] times the eigenvalues of `A + BK*` (the same poles for every gain,
-    /// so that runs are comparable).
+    /// so that runs are comparable); in discrete time `mu^3` for the eigenvalues `mu` of
+    /// `A + BK*` (module docs).
     pub observer_poles: Option<Vec<(f64, f64)>>,
     /// Final time; default: the file's, else [`DEFAULT_T_END`].
     pub t_end: Option<f64>,
-    /// Largest time step of the exact discretisation ([`DEFAULT_DT`]).
+    /// Largest time step of the exact discretisation ([`DEFAULT_DT`]); continuous time only (a
+    /// discrete plant runs at its sample time).
     pub dt: f64,
     /// Seed of the noise and of the `x(0)` draw; default: the file's, else 0.
     pub seed: Option<u64>,
@@ -110,13 +124,15 @@ fn simulation_text(e: &SimulationError, user_gain: bool) -> String {
         SimulationError::Place(p) => {
             format!("the adversary's observer cannot be placed for (A + BK, C): {p}")
         }
-        SimulationError::NotHurwitz { what, .. } if *what == "A + BK" && user_gain => {
+        SimulationError::NotHurwitz { what, .. } | SimulationError::NotSchurStable { what, .. }
+            if *what == "A + BK" && user_gain =>
+        {
             format!("the gain does not stabilize the plant: {e}")
         }
         SimulationError::InvalidSetting { .. }
         | SimulationError::TooManySteps { .. }
         | SimulationError::NotPositiveDefinite
-        | SimulationError::Dimension { .. } => e.to_string(),
+        | SimulationError::Input(_) => e.to_string(),
         _ => format!("simulation failed: {e}"),
     }
 }
@@ -137,9 +153,9 @@ impl ExperimentError {
                 | SimulationError::InvalidSetting { .. }
                 | SimulationError::TooManySteps { .. }
                 | SimulationError::NotPositiveDefinite
-                | SimulationError::Dimension { .. } => true,
-                SimulationError::NotHurwitz { what, .. } => *what == "A + BK" && *user_gain,
-                _ => false,
+                | SimulationError::Input(_) => true,
+                SimulationError::NotHurwitz { what, .. }
+                | SimulationError::NotSchurStable { what, .. } => *what == "A + BK" && *user_gain,
             },
             ExperimentError::Design(e) => e.is_input_error(),
         }
@@ -157,30 +173,66 @@ pub struct Setup {
     pub x0: Vector,
     /// Where `x0` comes from.
     pub x0_source: String,
-    /// Horizon, step, seed and noise.
+    /// Horizon, step, seed and noise (for a discrete plant `settings.dt` is its sample time).
     pub settings: SimulationSettings,
+    /// The plant's time domain (a discrete plant is simulated by its exact recursion).
+    pub time_domain: TimeDomain,
 }
 
-/// The simulation is continuous time with the stage cost `x'Qx + u'Ru`: a discrete plant or a
-/// cross weight `N` is refused (a setting error, exit code 2), never simulated as if it were
-/// something else.
-fn continuous_without_cross(problem: &Problem) -> Result<(), ExperimentError> {
-    if problem.is_discrete() {
+/// A continuous-time simulation has the stage cost `x'Qx + u'Ru`: a continuous plant with a cross
+/// weight `N` is refused (a setting error, exit code 2), never simulated as if it had none. A
+/// discrete plant's stage cost carries `N` (the `c2d` of a continuous problem always has one).
+fn supported(problem: &Problem) -> Result<(), ExperimentError> {
+    if !problem.is_discrete() && problem.cross.is_some() {
         return Err(ExperimentError::Setting(format!(
-            "{}: the adversary experiment (simulate, compare) is not available for a \
-             discrete-time plant ({})",
-            problem.origin,
-            problem.time_domain.describe()
-        )));
-    }
-    if problem.cross.is_some() {
-        return Err(ExperimentError::Setting(format!(
-            "{}: weights.N: the adversary experiment (simulate, compare) does not support a \
-             cross weight N",
+            "{}: weights.N: the continuous-time adversary experiment (simulate, compare) does not \
+             support a cross weight N",
             problem.origin
         )));
     }
     Ok(())
+}
+
+/// The default observer poles: `3 l` for the eigenvalues `l` of `A + BK*` in continuous time,
+/// `mu^3` for the eigenvalues `mu` of the sampled `A + BK*` (module docs: `z = exp(3 l dt)`).
+fn default_poles(problem: &Problem, nominal: &Lqr) -> Result<Vec<(f64, f64)>, ExperimentError> {
+    let cl = &problem.a + &problem.b * &nominal.k;
+    let ev = linalg::closed_loop_eigenvalues(&cl).ok_or(ExperimentError::Eigenvalues)?;
+    let f = DEFAULT_POLE_FACTOR;
+    Ok(ev
+        .iter()
+        .map(|&(re, im)| {
+            if problem.is_discrete() && im == 0.0 {
+                // Real eigenvalues stay real (also negative ones: f64::powf of an integer power).
+                (re.powf(f), 0.0)
+            } else if problem.is_discrete() {
+                let z = nalgebra::Complex::new(re, im).powf(f);
+                (z.re, z.im)
+            } else {
+                (f * re, f * im)
+            }
+        })
+        .collect())
+}
+
+/// Observer poles of a discrete plant must lie inside the unit disc.
+fn check_disc(problem: &Problem, poles: &[(f64, f64)]) -> Result<(), ExperimentError> {
+    if !problem.is_discrete() {
+        return Ok(());
+    }
+    match poles.iter().position(|&(re, im)| !(re.hypot(im) < 1.0)) {
+        Some(j) => {
+            let (re, im) = poles[j];
+            Err(ExperimentError::Setting(format!(
+                "observer poles: pole {} = {re}{im:+}i has modulus {} >= 1; a discrete-time \
+                 observer needs its poles inside the unit disc ({})",
+                j + 1,
+                re.hypot(im),
+                problem.time_domain.describe()
+            )))
+        }
+        None => Ok(()),
+    }
 }
 
 fn positive(name: &str, v: f64) -> Result<f64, ExperimentError> {
@@ -200,7 +252,7 @@ impl Setup {
         nominal: &Lqr,
         spec: &ExperimentSpec,
     ) -> Result<Setup, ExperimentError> {
-        continuous_without_cross(problem)?;
+        supported(problem)?;
         let n = problem.n();
         let (poles, poles_source) = match (&spec.observer_poles, &problem.simulation.observer_poles)
         {
@@ -209,17 +261,14 @@ impl Setup {
                 p.iter().map(|&x| (x, 0.0)).collect(),
                 "the problem file's [simulation] observer_poles".to_string(),
             ),
-            (None, None) => {
-                let cl = &problem.a + &problem.b * &nominal.k;
-                let ev =
-                    linalg::closed_loop_eigenvalues(&cl).ok_or(ExperimentError::Eigenvalues)?;
-                (
-                    ev.iter()
-                        .map(|&(re, im)| (DEFAULT_POLE_FACTOR * re, DEFAULT_POLE_FACTOR * im))
-                        .collect(),
-                    format!("{DEFAULT_POLE_FACTOR} x eig(A + BK*), the default"),
-                )
-            }
+            (None, None) => (
+                default_poles(problem, nominal)?,
+                if problem.is_discrete() {
+                    format!("eig(A + BK*)^{DEFAULT_POLE_FACTOR}, the default (z = exp(3 s dt))")
+                } else {
+                    format!("{DEFAULT_POLE_FACTOR} x eig(A + BK*), the default")
+                },
+            ),
         };
         if poles.len() != n {
             return Err(ExperimentError::PoleCount {
@@ -227,13 +276,17 @@ impl Setup {
                 got: poles.len(),
             });
         }
+        check_disc(problem, &poles)?;
         let t_end = positive(
             "t-end",
             spec.t_end
                 .or(problem.simulation.t_end)
                 .unwrap_or(DEFAULT_T_END),
         )?;
-        let dt = positive("dt", spec.dt)?;
+        let dt = match problem.time_domain {
+            TimeDomain::Continuous => positive("dt", spec.dt)?,
+            TimeDomain::Discrete { dt } => dt,
+        };
         if spec.noise.count == 0 {
             return Err(ExperimentError::Setting(
                 "noise-sinusoids must be at least 1".into(),
@@ -279,6 +332,7 @@ impl Setup {
             x0,
             x0_source,
             settings,
+            time_domain: problem.time_domain,
         })
     }
 }
@@ -415,14 +469,20 @@ pub struct SummaryRecord {
 /// Checks of one run.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunEvidence {
-    /// Largest real part of `eig(A + BK)`.
+    /// `continuous` or `discrete`.
+    pub time_domain: TimeDomain,
+    /// Largest real part of `eig(A + BK)` (the stability margin in continuous time).
     pub max_real_closed_loop_eigenvalue: f64,
-    /// `x0' P x0` with `P` of eq. (3): the limit of the running cost as `t -> inf` (the final
-    /// cost must approach it from below).
+    /// Spectral radius of `A + BK` (the stability margin in discrete time; absent in
+    /// continuous time).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closed_loop_spectral_radius: Option<f64>,
+    /// `x0' P x0` with `P` of eq. (3) (in discrete time of `P = M'PM + Q_K`): the limit of the
+    /// running cost as `t -> inf` (the final cost must approach it from below).
     pub infinite_horizon_cost: f64,
     /// `final_cost / infinite_horizon_cost` (at most 1; near 1 when the run has settled).
     pub cost_ratio: f64,
-    /// Relative residual of the Lyapunov solve for `P`.
+    /// Relative residual of the Lyapunov (discrete time: Stein) solve for `P`.
     pub lyapunov_residual: f64,
     /// Largest relative observer-pole error (certified below [`POLE_ERROR_LIMIT`]).
     pub observer_pole_error: f64,
@@ -478,6 +538,8 @@ pub struct SettingsRecord {
     pub x0_source: String,
     /// Integrator.
     pub integrator: &'static str,
+    /// `continuous` or `discrete` (then `step` is the plant's sample time).
+    pub time_domain: TimeDomain,
 }
 
 impl SettingsRecord {
@@ -495,7 +557,12 @@ impl SettingsRecord {
             noise_max_frequency: s.noise.max_freq_hz,
             x0: setup.x0.iter().copied().collect(),
             x0_source: setup.x0_source.clone(),
-            integrator: "exact first-order-hold discretisation (Van Loan matrix exponential)",
+            integrator: if setup.time_domain.is_discrete() {
+                "exact discrete-time recursion at the plant's sample time"
+            } else {
+                "exact first-order-hold discretisation (Van Loan matrix exponential)"
+            },
+            time_domain: setup.time_domain,
         }
     }
 }
@@ -509,7 +576,7 @@ pub fn simulate_gain(
     label: &str,
     gain: &GainChoice,
 ) -> Result<(RunRecord, AdversaryRun), ExperimentError> {
-    continuous_without_cross(problem)?;
+    supported(problem)?;
     let sc = Scenario {
         a: &problem.a,
         b: &problem.b,
@@ -518,21 +585,31 @@ pub fn simulate_gain(
         q: &problem.q,
         r: &problem.r,
     };
-    let run =
-        simulate_adversary(&sc, &setup.poles, &setup.x0, &setup.settings).map_err(|source| {
-            ExperimentError::Simulation {
-                label: label.to_string(),
-                source,
-                user_gain: gain.user_supplied,
-            }
-        })?;
+    let run = match problem.time_domain {
+        TimeDomain::Continuous => simulate_adversary(&sc, &setup.poles, &setup.x0, &setup.settings),
+        TimeDomain::Discrete { dt } => {
+            let sampled = Sampled {
+                dt,
+                cross: problem.cross.as_ref(),
+            };
+            simulate_adversary_sampled(&sc, &sampled, &setup.poles, &setup.x0, &setup.settings)
+        }
+    }
+    .map_err(|source| ExperimentError::Simulation {
+        label: label.to_string(),
+        source,
+        user_gain: gain.user_supplied,
+    })?;
     let cl = sc.closed_loop();
     let max_real = linalg::max_real_eigenvalue(&cl);
-    let (inf_cost, lyap_res) = match metrics::cost_matrix(&cl, &gain.k, &problem.q, &problem.r) {
-        Ok(l) => (
-            (setup.x0.transpose() * &l.x * &setup.x0)[(0, 0)],
-            l.residual,
-        ),
+    let cost = if problem.is_discrete() {
+        metrics::discrete_cost_matrix(&cl, &gain.k, &problem.q, &problem.r, problem.cross.as_ref())
+            .map(|s| (s.x, s.residual))
+    } else {
+        metrics::cost_matrix(&cl, &gain.k, &problem.q, &problem.r).map(|l| (l.x, l.residual))
+    };
+    let (inf_cost, lyap_res) = match cost {
+        Ok((p, res)) => ((setup.x0.transpose() * &p * &setup.x0)[(0, 0)], res),
         Err(_) => (f64::NAN, f64::NAN),
     };
     let s = &run.summary;
@@ -588,7 +665,11 @@ pub fn simulate_gain(
             final_cost: s.final_cost,
         },
         evidence: RunEvidence {
+            time_domain: problem.time_domain,
             max_real_closed_loop_eigenvalue: max_real,
+            closed_loop_spectral_radius: problem
+                .is_discrete()
+                .then(|| metrics::spectral_radius(&cl)),
             infinite_horizon_cost: inf_cost,
             cost_ratio: s.final_cost / inf_cost,
             lyapunov_residual: lyap_res,

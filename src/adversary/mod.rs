@@ -9,8 +9,12 @@
 //! - [`noise`]: the adversary's sensor noise (a seeded sum of sinusoids per sensor), a leaf
 //!   module with its own [`NoiseError`];
 //! - [`simulate`]: exact (first-order-hold) simulation of the plant and the observer, the
-//!   running LQ cost and summary statistics of the estimation error. It uses [`noise`] and
-//!   [`place`]; neither uses it.
+//!   running LQ cost and summary statistics of the estimation error; for a discrete-time plant
+//!   the exact recursion `x_hat_{k+1} = (A + BK) x_hat_k + L (y_k - C x_hat_k)` on the sampled
+//!   noise (observer poles inside the unit disc). It uses [`noise`] and [`place`]; neither uses
+//!   it;
+//! - [`experiment`]: the Figure 4 experiment (setup, one gain, the three-gain comparison) in
+//!   both time domains.
 
 pub mod experiment;
 pub mod noise;
@@ -23,6 +27,7 @@ pub use place::{
     place_with,
 };
 pub use simulate::{
-    AdversaryRun, Scenario, SimulationError, SimulationSettings, Summary, Trajectory,
-    draw_initial_state, simulate, simulate_adversary, simulate_with_noise,
+    AdversaryRun, Sampled, Scenario, SimulationError, SimulationSettings, Summary, Trajectory,
+    draw_initial_state, simulate, simulate_adversary, simulate_adversary_sampled, simulate_sampled,
+    simulate_sampled_with_noise, simulate_with_noise,
 };

@@ -30,9 +30,25 @@
 //!
 //! The grid is uniform: `N = ceil(t_end / dt)` steps of `h = t_end / N <= dt`.
 //! [`Trajectory`] stores one row per time sample (`N + 1` rows), as `Vec<Vec<f64>>`.
+//!
+//! **Discrete time** ([`simulate_sampled`], for a plant `x_{k+1} = A x_k + B u_k` with sample
+//! time `dt`, `[plant] dt`): the adversary reads the samples `y_k = C x_k + v_k` with the
+//! sampled noise `v_k = n(k dt)` and runs the discrete Luenberger observer, again from
+//! `x_hat_0 = 0`:
+//! ```text
+//! x_{k+1}     = (A + B K) x_k
+//! x_hat_{k+1} = (A + B K) x_hat_k + L (y_k - C x_hat_k)
+//! ```
+//! so the error obeys `e_{k+1} = (A + BK - LC) e_k - L v_k`; both `A + BK` and `A + BK - LC`
+//! must be Schur stable (spectral radius < 1). The recursion is the plant itself, exact: no
+//! integrator and no step size (the horizon is `N = ceil(t_end / dt)` samples, `t_k = k dt`).
+//! The running cost is the sum of the stage costs `J_k = sum_{j<k} x_j' Q_K x_j`,
+//! `Q_K = Q + NK + K'N' + K'RK` (the cross weight `N` of `[weights] N` included), whose limit is
+//! `x_0' P x_0` with the cost matrix `P = M'PM + Q_K` (docs/discrete-time.md, section 0).
 
 use super::noise::{NoiseError, NoiseSettings, SinusoidNoise};
 use super::place::{PlaceError, Placement, place_observer};
+use crate::linalg::{LinalgError, check_finite, check_shape};
 use crate::{Mat, Vector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -47,22 +63,10 @@ const MAX_STEP_NORM: f64 = 1e30;
 /// Errors of the simulation layer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SimulationError {
-    /// Matrix dimensions do not fit together.
-    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
-    Dimension {
-        /// Which operand.
-        what: &'static str,
-        /// Expected shape.
-        expected: String,
-        /// Actual shape.
-        got: String,
-    },
-    /// An input holds NaN or infinity.
-    #[error("{what} contains NaN or infinite entries")]
-    NonFinite {
-        /// Which operand.
-        what: &'static str,
-    },
+    /// An operand is misshapen or holds NaN or infinity (the shape checks shared with the
+    /// linear-algebra layer, [`crate::linalg::check_shape`]).
+    #[error(transparent)]
+    Input(#[from] LinalgError),
     /// A setting is out of range (`t_end`, `dt`, noise parameters).
     #[error("invalid setting {what} = {value}")]
     InvalidSetting {
@@ -86,6 +90,14 @@ pub enum SimulationError {
         what: &'static str,
         /// Largest real part of its eigenvalues.
         max_real: f64,
+    },
+    /// A matrix that must be Schur stable (discrete time) is not.
+    #[error("{what} is not Schur stable: spectral radius = {spectral_radius:.6e} >= 1")]
+    NotSchurStable {
+        /// `"A + BK"` or `"A + BK - LC"`.
+        what: &'static str,
+        /// Largest modulus of its eigenvalues.
+        spectral_radius: f64,
     },
     /// The covariance `V` is not symmetric positive definite.
     #[error("V is not symmetric positive definite")]
@@ -157,35 +169,52 @@ impl Scenario<'_> {
         let n = self.a.nrows();
         let m = self.b.ncols();
         let p = self.c.nrows();
-        check_shape(self.a, n, n, "A")?;
-        check_shape(self.b, n, m, "B")?;
-        check_shape(self.k, m, n, "K")?;
-        check_shape(self.c, p, n, "C")?;
-        check_shape(self.q, n, n, "Q")?;
-        check_shape(self.r, m, m, "R")?;
-        for (mat, what) in [
-            (self.a, "A"),
-            (self.b, "B"),
-            (self.k, "K"),
-            (self.c, "C"),
-            (self.q, "Q"),
-            (self.r, "R"),
+        for (mat, rows, cols, what) in [
+            (self.a, n, n, "A"),
+            (self.b, n, m, "B"),
+            (self.k, m, n, "K"),
+            (self.c, p, n, "C"),
+            (self.q, n, n, "Q"),
+            (self.r, m, m, "R"),
         ] {
-            if !mat.iter().all(|v| v.is_finite()) {
-                return Err(SimulationError::NonFinite { what });
-            }
+            check_shape(mat, rows, cols, what)?;
+            check_finite(mat, what)?;
         }
         Ok(())
     }
+
+    /// The gain, the observer gain and the initial state checked against the scenario.
+    fn validate_run(&self, l: &Mat, x0: &Vector) -> Result<(), SimulationError> {
+        self.validate()?;
+        let n = self.a.nrows();
+        check_shape(l, n, self.c.nrows(), "L")?;
+        check_finite(l, "L")?;
+        check_vector(x0, n, "x0")
+    }
 }
 
-fn check_shape(m: &Mat, r: usize, c: usize, what: &'static str) -> Result<(), SimulationError> {
-    if m.nrows() != r || m.ncols() != c {
-        return Err(SimulationError::Dimension {
+/// A discrete-time plant's extra data: the sample time and the cross weight `N` (n x m) of the
+/// stage cost `x'Qx + 2x'Nu + u'Ru` (the scenario's `Q`, `R` are the discrete weights).
+#[derive(Debug, Clone, Copy)]
+pub struct Sampled<'a> {
+    /// Sample time `dt > 0`.
+    pub dt: f64,
+    /// Cross weight `N`, when the problem has one.
+    pub cross: Option<&'a Mat>,
+}
+
+/// `v` has `len` entries, all finite.
+fn check_vector(v: &Vector, len: usize, what: &'static str) -> Result<(), SimulationError> {
+    if v.len() != len {
+        return Err(LinalgError::Dimension {
             what,
-            expected: format!("{r}x{c}"),
-            got: format!("{}x{}", m.nrows(), m.ncols()),
-        });
+            expected: format!("{len} entries"),
+            got: format!("{} entries", v.len()),
+        }
+        .into());
+    }
+    if !v.iter().all(|x| x.is_finite()) {
+        return Err(LinalgError::NonFinite { what }.into());
     }
     Ok(())
 }
@@ -205,8 +234,11 @@ pub struct Trajectory {
     pub noise: Vec<Vec<f64>>,
     /// Running LQ cost `int_0^{t_k} x'Qx + u'Ru ds`.
     pub cost: Vec<f64>,
-    /// The step `h` actually used.
+    /// The step `h` actually used (in discrete time: the sample time `dt`).
     pub step: f64,
+    /// `true` for a discrete-time plant: the rows are the samples `x_k` at `t_k = k dt` (drawn
+    /// as stairs and markers), not a fine grid of a continuous trajectory.
+    pub sampled: bool,
 }
 
 /// Summary statistics of a [`Trajectory`] (RMS values are over the samples).
@@ -280,23 +312,9 @@ pub fn simulate_with_noise(
     settings: &SimulationSettings,
     noise: &dyn Fn(f64) -> Vector,
 ) -> Result<Trajectory, SimulationError> {
-    scenario.validate()?;
+    scenario.validate_run(l, x0)?;
     let n = scenario.a.nrows();
     let p = scenario.c.nrows();
-    check_shape(l, n, p, "L")?;
-    if !l.iter().all(|v| v.is_finite()) {
-        return Err(SimulationError::NonFinite { what: "L" });
-    }
-    if x0.len() != n {
-        return Err(SimulationError::Dimension {
-            what: "x0",
-            expected: format!("{n}"),
-            got: format!("{}", x0.len()),
-        });
-    }
-    if !x0.iter().all(|v| v.is_finite()) {
-        return Err(SimulationError::NonFinite { what: "x0" });
-    }
     let (steps, h) = grid(settings)?;
 
     let m_cl = scenario.closed_loop();
@@ -357,16 +375,15 @@ pub fn simulate_with_noise(
     let mut nk = sample_noise(noise, 0.0, p)?;
     let mut cost = 0.0;
     let rows = steps + 1;
-    let mut traj = Trajectory {
-        t: Vec::with_capacity(rows),
-        x: Vec::with_capacity(rows),
-        x_hat: Vec::with_capacity(rows),
-        error: Vec::with_capacity(rows),
-        noise: Vec::with_capacity(rows),
-        cost: Vec::with_capacity(rows),
-        step: h,
-    };
-    record(&mut traj, 0.0, &z, &nk, cost, n);
+    let mut traj = Trajectory::with_capacity(rows, h, false);
+    record(
+        &mut traj,
+        0.0,
+        &z.as_slice()[..n],
+        &z.as_slice()[n..],
+        &nk,
+        cost,
+    );
     for k in 0..steps {
         let t_next = if k + 1 == steps {
             settings.t_end
@@ -378,7 +395,14 @@ pub fn simulate_with_noise(
         cost += (xk.transpose() * &w_h * xk)[(0, 0)];
         z = &phi * &z + &gamma0 * &nk + &gamma1 * &n_next;
         nk = n_next;
-        record(&mut traj, t_next, &z, &nk, cost, n);
+        record(
+            &mut traj,
+            t_next,
+            &z.as_slice()[..n],
+            &z.as_slice()[n..],
+            &nk,
+            cost,
+        );
     }
     Ok(traj)
 }
@@ -389,26 +413,30 @@ fn sample_noise(
     p: usize,
 ) -> Result<Vector, SimulationError> {
     let v = noise(t);
-    if v.len() != p {
-        return Err(SimulationError::Dimension {
-            what: "noise(t)",
-            expected: format!("{p} entries"),
-            got: format!("{}", v.len()),
-        });
-    }
-    if !v.iter().all(|x| x.is_finite()) {
-        return Err(SimulationError::NonFinite { what: "noise(t)" });
-    }
+    check_vector(&v, p, "noise(t)")?;
     Ok(v)
 }
 
-fn record(traj: &mut Trajectory, t: f64, z: &Vector, noise: &Vector, cost: f64, n: usize) {
-    let x: Vec<f64> = z.rows(0, n).iter().copied().collect();
-    let xh: Vec<f64> = z.rows(n, n).iter().copied().collect();
+impl Trajectory {
+    fn with_capacity(rows: usize, step: f64, sampled: bool) -> Trajectory {
+        Trajectory {
+            t: Vec::with_capacity(rows),
+            x: Vec::with_capacity(rows),
+            x_hat: Vec::with_capacity(rows),
+            error: Vec::with_capacity(rows),
+            noise: Vec::with_capacity(rows),
+            cost: Vec::with_capacity(rows),
+            step,
+            sampled,
+        }
+    }
+}
+
+fn record(traj: &mut Trajectory, t: f64, x: &[f64], x_hat: &[f64], noise: &Vector, cost: f64) {
     traj.error
-        .push(x.iter().zip(&xh).map(|(a, b)| a - b).collect());
-    traj.x.push(x);
-    traj.x_hat.push(xh);
+        .push(x.iter().zip(x_hat).map(|(a, b)| a - b).collect());
+    traj.x.push(x.to_vec());
+    traj.x_hat.push(x_hat.to_vec());
     traj.noise.push(noise.iter().copied().collect());
     traj.cost.push(cost);
     traj.t.push(t);
@@ -442,14 +470,78 @@ fn grid(settings: &SimulationSettings) -> Result<(usize, f64), SimulationError> 
     Ok((steps, t_end / steps as f64))
 }
 
+/// Simulate a discrete-time plant with the seeded sum-of-sinusoids noise of `settings`, sampled
+/// at `t_k = k dt` (see the module docs). `settings.dt` does not apply (the step is the plant's
+/// sample time `sampled.dt`).
+pub fn simulate_sampled(
+    scenario: &Scenario,
+    sampled: &Sampled,
+    l: &Mat,
+    x0: &Vector,
+    settings: &SimulationSettings,
+) -> Result<Trajectory, SimulationError> {
+    let noise = SinusoidNoise::from_settings(scenario.c.nrows(), &settings.noise, settings.seed)?;
+    simulate_sampled_with_noise(scenario, sampled, l, x0, settings.t_end, &|t| noise.eval(t))
+}
+
+/// Simulate a discrete-time plant with an arbitrary sensor noise `noise(t)` (p entries), read
+/// at the sample times `t_k = k dt`, `k = 0..=N`, `N = ceil(t_end / dt)`: the exact recursion
+/// of the module docs, `x_hat_0 = 0`.
+pub fn simulate_sampled_with_noise(
+    scenario: &Scenario,
+    sampled: &Sampled,
+    l: &Mat,
+    x0: &Vector,
+    t_end: f64,
+    noise: &dyn Fn(f64) -> Vector,
+) -> Result<Trajectory, SimulationError> {
+    scenario.validate_run(l, x0)?;
+    let n = scenario.a.nrows();
+    let p = scenario.c.nrows();
+    let dt = sampled.dt;
+    let (steps, _) = grid(&SimulationSettings {
+        t_end,
+        dt,
+        ..SimulationSettings::default()
+    })?;
+    if let Some(nw) = sampled.cross {
+        check_shape(nw, n, scenario.b.ncols(), "N")?;
+        check_finite(nw, "N")?;
+    }
+    let m_cl = scenario.closed_loop();
+    let m_obs = &m_cl - l * scenario.c;
+    for (mat, what) in [(&m_cl, "A + BK"), (&m_obs, "A + BK - LC")] {
+        let spectral_radius = crate::metrics::spectral_radius(mat);
+        if !(spectral_radius < 1.0) {
+            return Err(SimulationError::NotSchurStable {
+                what,
+                spectral_radius,
+            });
+        }
+    }
+    let stage = crate::metrics::stage_weight(scenario.k, scenario.q, scenario.r, sampled.cross);
+    let mut x = x0.clone();
+    let mut x_hat = Vector::zeros(n);
+    let mut cost = 0.0;
+    let mut traj = Trajectory::with_capacity(steps + 1, dt, true);
+    for k in 0..=steps {
+        let t = k as f64 * dt;
+        let v = sample_noise(noise, t, p)?;
+        record(&mut traj, t, x.as_slice(), x_hat.as_slice(), &v, cost);
+        cost += (x.transpose() * &stage * &x)[(0, 0)];
+        let innovation = scenario.c * (&x - &x_hat) + &v;
+        x_hat = &m_cl * &x_hat + l * innovation;
+        x = &m_cl * &x;
+    }
+    Ok(traj)
+}
+
 /// A seeded draw `x0 ~ N(0, V)`: `x0 = L z` with `V = L L'` (Cholesky) and `z` standard normal
 /// from `ChaCha8Rng::seed_from_u64(seed)`.
 pub fn draw_initial_state(v: &Mat, seed: u64) -> Result<Vector, SimulationError> {
     let n = v.nrows();
     check_shape(v, n, n, "V")?;
-    if !v.iter().all(|x| x.is_finite()) {
-        return Err(SimulationError::NonFinite { what: "V" });
-    }
+    check_finite(v, "V")?;
     let asym = (v - v.transpose()).norm();
     if asym > 1e-10 * v.norm().max(f64::MIN_POSITIVE) {
         return Err(SimulationError::NotPositiveDefinite);
@@ -480,9 +572,35 @@ pub fn simulate_adversary(
     x0: &Vector,
     settings: &SimulationSettings,
 ) -> Result<AdversaryRun, SimulationError> {
+    adversary_run(scenario, observer_poles, |l| {
+        simulate(scenario, l, x0, settings)
+    })
+}
+
+/// [`simulate_adversary`] for a discrete-time plant: the observer poles (inside the unit disc)
+/// are placed for `A + BK` and the plant is simulated by [`simulate_sampled`].
+pub fn simulate_adversary_sampled(
+    scenario: &Scenario,
+    sampled: &Sampled,
+    observer_poles: &[(f64, f64)],
+    x0: &Vector,
+    settings: &SimulationSettings,
+) -> Result<AdversaryRun, SimulationError> {
+    adversary_run(scenario, observer_poles, |l| {
+        simulate_sampled(scenario, sampled, l, x0, settings)
+    })
+}
+
+/// Place the observer poles for `A + BK` (the pole-placement problem is the same in both time
+/// domains) and simulate with the placed gain.
+fn adversary_run(
+    scenario: &Scenario,
+    observer_poles: &[(f64, f64)],
+    run: impl FnOnce(&Mat) -> Result<Trajectory, SimulationError>,
+) -> Result<AdversaryRun, SimulationError> {
     scenario.validate()?;
     let observer = place_observer(&scenario.closed_loop(), scenario.c, observer_poles)?;
-    let trajectory = simulate(scenario, &observer.gain, x0, settings)?;
+    let trajectory = run(&observer.gain)?;
     let summary = trajectory.summary();
     Ok(AdversaryRun {
         observer,

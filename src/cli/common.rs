@@ -119,11 +119,17 @@ pub fn split_parser() -> impl TypedValueParser<Value = Split> {
 }
 
 /// Parse a comma-separated list of poles: real numbers or complex `a+bi` / `a-bi` (`j` works
-/// too).
-pub fn parse_poles(text: &str) -> Result<Vec<(f64, f64)>, CliError> {
+/// too). Continuous-time poles must have negative real parts; with `discrete`, poles must lie
+/// inside the unit disc instead.
+pub fn parse_poles(text: &str, discrete: bool) -> Result<Vec<(f64, f64)>, CliError> {
     let bad = |tok: &str, why: &str| {
         CliError::Input(format!(
-            "--observer-poles: cannot read pole '{tok}': {why} (e.g. -15,-5,-2,-2,-1 or -1+2i,-1-2i)"
+            "--observer-poles: cannot read pole '{tok}': {why} (e.g. {})",
+            if discrete {
+                "0.5,0.8,-0.2 or 0.5+0.3i,0.5-0.3i"
+            } else {
+                "-15,-5,-2,-2,-1 or -1+2i,-1-2i"
+            }
         ))
     };
     let mut out = Vec::new();
@@ -158,7 +164,14 @@ pub fn parse_poles(text: &str) -> Result<Vec<(f64, f64)>, CliError> {
         if !(pole.0.is_finite() && pole.1.is_finite()) {
             return Err(bad(tok, "not finite"));
         }
-        if !(pole.0 < 0.0) {
+        if discrete && !(pole.0.hypot(pole.1) < 1.0) {
+            return Err(bad(
+                tok,
+                "a discrete-time plant's observer poles must lie inside the unit disc, |z| < 1 \
+                 (the observer must converge)",
+            ));
+        }
+        if !discrete && !(pole.0 < 0.0) {
             return Err(bad(
                 tok,
                 "observer poles must have negative real parts (the observer must converge)",

@@ -43,6 +43,10 @@ Defaults:
                   (0, 1/(2 pi)] cycles per unit time and uniform phases, drawn from the seed
   integrator      exact first-order-hold discretisation (matrix exponential), step
                   t_end / ceil(t_end / dt)
+  discrete time   a plant with [plant] dt runs by its exact recursion at its own sample time
+                  (--dt does not apply), the noise sampled at t = k dt; observer poles lie
+                  inside the unit disc (default: the cubes of the eigenvalues of A + BK*, the
+                  map z = exp(s dt) of 3 x the continuous poles)
 
 Exit codes:
   0  certified result (converged; residuals, constraint slack and stability checked)
@@ -60,7 +64,8 @@ pub struct SimOptions {
     /// Final time (default: the file's [simulation] t_end, else 20).
     #[arg(long)]
     pub t_end: Option<f64>,
-    /// Largest time step of the exact discretisation.
+    /// Largest time step of the exact discretisation (continuous time; a discrete plant runs
+    /// at its sample time).
     #[arg(long, default_value_t = 0.01)]
     pub dt: f64,
     /// Seed of the sensor noise and of the x(0) draw (default: the file's, else 0).
@@ -156,7 +161,7 @@ pub fn resolve(problem: &Problem, nominal: &Lqr, opts: &SimOptions) -> Result<Se
     let observer_poles = opts
         .observer_poles
         .as_deref()
-        .map(parse_poles)
+        .map(|t| parse_poles(t, problem.is_discrete()))
         .transpose()?;
     if let Some(p) = &observer_poles
         && p.len() != n

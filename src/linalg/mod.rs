@@ -109,10 +109,22 @@ pub enum LinalgError {
 
 /// Check that `m` is square with `n` rows, naming it in the error.
 pub fn check_square(m: &crate::Mat, n: usize, what: &'static str) -> Result<(), LinalgError> {
-    if m.nrows() != n || m.ncols() != n {
+    check_shape(m, n, n, what)
+}
+
+/// Check that `m` is `rows x cols`, naming it in the error ([`LinalgError::Dimension`]); the
+/// shape check of every layer that reports a misshapen operand (linear algebra, pole placement,
+/// simulation).
+pub fn check_shape(
+    m: &crate::Mat,
+    rows: usize,
+    cols: usize,
+    what: &'static str,
+) -> Result<(), LinalgError> {
+    if m.nrows() != rows || m.ncols() != cols {
         return Err(LinalgError::Dimension {
             what,
-            expected: format!("{n}x{n}"),
+            expected: format!("{rows}x{cols}"),
             got: format!("{}x{}", m.nrows(), m.ncols()),
         });
     }

@@ -14,8 +14,10 @@
 //!   discrete cost `sum_k (x_k'Q_d x_k + 2 x_k'N_d u_k + u_k'R_d u_k)` then **equals** the
 //!   continuous cost of the held input, so `lambda` carries over unchanged.
 //! - `C` and `V` are kept (the adversary reads the samples `y_k = C x_k`; `x_0 ~ (0, V)`), as
-//!   are the name and the `[design]` table. The `[simulation]` table is dropped (its observer
-//!   poles are continuous-time poles).
+//!   are the name and the `[design]` table. The `[simulation]` table is kept with its observer
+//!   poles mapped to the `z`-plane by `z = exp(s h)` (the poles of the sampled error dynamics of
+//!   a continuous observer with poles `s`), so the adversary of the sampled problem is the
+//!   continuous one's counterpart; `x0`, `t_end` and `seed` are kept as they are.
 //!
 //! The matrix exponential is `nalgebra`'s scaling-and-squaring Padé approximant (accurate to
 //! rounding for the moderate `||F|| h` of a sampling step; it does not return for
@@ -126,7 +128,14 @@ impl Problem {
         p.b = zoh.b;
         p.q = zoh.q;
         p.r = zoh.r;
-        p.simulation = SimulationDefaults::default();
+        p.simulation = SimulationDefaults {
+            observer_poles: self
+                .simulation
+                .observer_poles
+                .as_ref()
+                .map(|poles| poles.iter().map(|s| (s * dt).exp()).collect()),
+            ..self.simulation.clone()
+        };
         p.with_time_domain(TimeDomain::Discrete { dt }, Some(zoh.n))
     }
 }

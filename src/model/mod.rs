@@ -24,7 +24,8 @@
 //! max_iterations = 100
 //! [simulation]                   # optional
 //! x0 = [1.0, -1.0]               # initial state (n numbers)
-//! observer_poles = [-2.0, -3.0]  # adversary's Luenberger observer poles (n negative numbers)
+//! observer_poles = [-2.0, -3.0]  # adversary's Luenberger observer poles (n negative numbers;
+//!                                # with [plant] dt: n numbers inside (-1, 1))
 //! t_end = 10.0                   # simulation horizon
 //! seed = 7                       # random seed
 //! ```
@@ -370,7 +371,7 @@ impl Problem {
     /// The same problem with the given simulation settings (validated like the file's
     /// `[simulation]` table).
     pub fn with_simulation(&self, simulation: SimulationDefaults) -> Result<Problem, ModelError> {
-        check_simulation(&self.origin, &simulation, self.n())?;
+        check_simulation(&self.origin, &simulation, self.n(), self.time_domain)?;
         let mut p = self.clone();
         p.simulation = simulation;
         Ok(p)

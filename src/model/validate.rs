@@ -72,7 +72,7 @@ pub(super) fn validate(raw: Problem) -> Result<Problem, ModelError> {
         check_pd(file, &v, "weights.V")?;
     }
     check_design(file, &design)?;
-    check_simulation(file, &simulation, n)?;
+    check_simulation(file, &simulation, n, time_domain)?;
     if let TimeDomain::Discrete { dt } = time_domain {
         positive(file, "plant.dt", Some(dt))?;
     }
@@ -288,6 +288,7 @@ pub(super) fn check_simulation(
     file: &str,
     s: &SimulationDefaults,
     n: usize,
+    time_domain: TimeDomain,
 ) -> Result<(), ModelError> {
     for (key, list) in [
         ("simulation.x0", &s.x0),
@@ -314,6 +315,21 @@ pub(super) fn check_simulation(
         }
     }
     if let Some(poles) = &s.observer_poles
+        && time_domain.is_discrete()
+        && let Some((j, &x)) = poles.iter().enumerate().find(|(_, x)| !(x.abs() < 1.0))
+    {
+        return Err(ModelError::InvalidValue {
+            file: file.to_string(),
+            key: "simulation.observer_poles".into(),
+            message: format!(
+                "pole {} = {x:?} is not inside the unit disc (a discrete-time plant, [plant] dt: \
+                 observer poles must satisfy |z| < 1)",
+                j + 1
+            ),
+        });
+    }
+    if let Some(poles) = &s.observer_poles
+        && !time_domain.is_discrete()
         && let Some((j, &x)) = poles.iter().enumerate().find(|(_, x)| **x >= 0.0)
     {
         return Err(ModelError::InvalidValue {

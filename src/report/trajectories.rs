@@ -6,6 +6,12 @@
 //! the same errors after the observer's transient on a zoomed axis (the noise-driven part, where
 //! the designs differ), and the running cost. Axes are shared down each column so the rows can be
 //! compared.
+//!
+//! A discrete-time run ([`Trajectory::sampled`]) is drawn as what it is, a sequence of samples:
+//! each series is a staircase (the value `e_k` held on `[k dt, (k + 1) dt)`, the way the
+//! adversary's estimate stands between two readings) with a marker at every sample when there
+//! are at most [`MAX_MARKERS`] of them; the time axis is `t = k dt` and the cost panel shows
+//! the running sum of the stage costs.
 
 use super::paper::Table;
 use super::plot::tick_label;
@@ -22,6 +28,9 @@ pub const MAX_LEGEND_STATES: usize = plot::PALETTE.len();
 /// Largest number of points drawn per series (longer runs are thinned evenly; the CSV keeps
 /// every sample).
 pub const MAX_PLOT_POINTS: usize = 5000;
+
+/// Largest number of samples of a discrete-time series that get a marker each.
+pub const MAX_MARKERS: usize = 120;
 
 /// One gain's run, as plotted and tabulated.
 #[derive(Debug, Clone, Copy)]
@@ -60,6 +69,43 @@ fn thinned(len: usize) -> Vec<usize> {
         idx.push(len - 1);
     }
     idx
+}
+
+/// The series of one signal `value(k)` of `tr` at the samples `idx`: a line through the points
+/// in continuous time; in discrete time a staircase (each sample held until the next one) plus,
+/// for at most [`MAX_MARKERS`] samples, an unlabelled marker series at the samples.
+fn signal(
+    label: String,
+    color: plot::Rgb,
+    tr: &Trajectory,
+    idx: &[usize],
+    value: impl Fn(usize) -> f64,
+) -> Vec<Series> {
+    let points: Vec<(f64, f64)> = idx.iter().map(|&k| (tr.t[k], value(k))).collect();
+    if !tr.sampled {
+        return vec![Series::line(label, points).with_color(color)];
+    }
+    let mut stairs = Vec::with_capacity(2 * points.len());
+    for (j, &(t, v)) in points.iter().enumerate() {
+        stairs.push((t, v));
+        if let Some(&(t_next, _)) = points.get(j + 1) {
+            stairs.push((t_next, v));
+        }
+    }
+    let mut out = vec![Series::line(label, stairs).with_color(color)];
+    if points.len() <= MAX_MARKERS {
+        out.push(Series::markers("", points, plot::Marker::Circle).with_color(color));
+    }
+    out
+}
+
+/// Time-axis label: `time t`, or `time t = k dt` for a discrete-time run.
+fn time_label(tr: &Trajectory) -> String {
+    if tr.sampled {
+        format!("time t = k·dt (dt = {})", plot::tick_label(tr.step))
+    } else {
+        "time t".into()
+    }
 }
 
 /// Power of ten (a multiple of 3) to show the zoomed errors in: `-3` for errors of order
@@ -122,20 +168,21 @@ pub fn figure4(title: Option<String>, runs: &[Run], zoom_from: Option<f64>) -> F
             }
         };
         let idx = thinned(tr.t.len());
+        let color = |s: usize| plot::PALETTE[s % plot::PALETTE.len()];
         let mut e = Panel::new(
             format!("{prefix}: estimation errors"),
-            "time t",
-            "e(t) = x(t) − x̂(t)",
+            time_label(tr),
+            if tr.sampled {
+                "e_k = x_k − x̂_k"
+            } else {
+                "e(t) = x(t) − x̂(t)"
+            },
         )
         .with_legend(LegendPosition::UpperRight);
         for s in 0..n {
-            e = e.with_series(
-                Series::line(
-                    label(s),
-                    idx.iter().map(|&k| (tr.t[k], tr.error[k][s])).collect(),
-                )
-                .with_color(plot::PALETTE[s % plot::PALETTE.len()]),
-            );
+            for series in signal(label(s), color(s), tr, &idx, |k| tr.error[k][s]) {
+                e = e.with_series(series);
+            }
         }
         // Room above the data for the legend.
         e.y_range = full.map(|(lo, hi)| (lo, hi + 0.25 * (hi - lo)));
@@ -148,22 +195,16 @@ pub fn figure4(title: Option<String>, runs: &[Run], zoom_from: Option<f64>) -> F
             };
             let mut z = Panel::new(
                 format!("{prefix}: errors for t ≥ {} (zoom)", plot::tick_label(z0)),
-                "time t",
+                time_label(tr),
                 y_label,
             )
             .with_legend(LegendPosition::UpperRight);
             let zk = zoomed(run, z0);
             let keep: Vec<usize> = thinned(zk.len()).into_iter().map(|j| zk[j]).collect();
             for s in 0..n {
-                z = z.with_series(
-                    Series::line(
-                        label(s),
-                        keep.iter()
-                            .map(|&k| (tr.t[k], scale * tr.error[k][s]))
-                            .collect(),
-                    )
-                    .with_color(plot::PALETTE[s % plot::PALETTE.len()]),
-                );
+                for series in signal(label(s), color(s), tr, &keep, |k| scale * tr.error[k][s]) {
+                    z = z.with_series(series);
+                }
             }
             z.y_range = zoom.map(|(lo, hi)| (scale * lo, scale * (hi + 0.45 * (hi - lo))));
             z.x_range = Some((z0, t_end));
@@ -171,14 +212,20 @@ pub fn figure4(title: Option<String>, runs: &[Run], zoom_from: Option<f64>) -> F
         }
         let mut c = Panel::new(
             format!("{prefix}: running cost"),
-            "time t",
-            "∫ x'Qx + u'Ru dt",
+            time_label(tr),
+            if tr.sampled {
+                "Σ_{j<k} x'Qx + 2x'Nu + u'Ru"
+            } else {
+                "∫ x'Qx + u'Ru dt"
+            },
         )
-        .with_legend(LegendPosition::LowerRight)
-        .with_series(
-            Series::line("J(t)", idx.iter().map(|&k| (tr.t[k], tr.cost[k])).collect())
-                .with_color(plot::PALETTE[7]),
-        );
+        .with_legend(LegendPosition::LowerRight);
+        let cost_label = if tr.sampled { "J_k" } else { "J(t)" };
+        for series in signal(cost_label.into(), plot::PALETTE[7], tr, &idx, |k| {
+            tr.cost[k]
+        }) {
+            c = c.with_series(series);
+        }
         c.y_range = cost;
         panels.push(c);
     }
@@ -371,29 +418,47 @@ pub fn poles_title(setup: &Setup) -> String {
     }
 }
 
-/// The observer and noise description line printed by both commands.
+/// The observer and noise description line printed by both commands; it says the time domain.
 pub fn setup_text(problem: &Problem, setup: &Setup, step: f64) -> String {
     let s = &setup.settings;
+    let x0 = setup
+        .x0
+        .iter()
+        .map(|v| sig3(*v))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let (observer, run) = match setup.time_domain.dt() {
+        None => (
+            "Luenberger observer".to_string(),
+            format!(
+                "Continuous time: exact first-order-hold simulation on t in [0, {}] with step {}",
+                tick_label(s.t_end),
+                tick_label(step)
+            ),
+        ),
+        Some(dt) => (
+            "discrete Luenberger observer x_hat_{k+1} = (A + BK) x_hat_k + L (y_k - C x_hat_k)"
+                .to_string(),
+            format!(
+                "Discrete time (dt = {}): the exact recursion x_{{k+1}} = (A + BK) x_k on the \
+                 samples t = k dt in [0, {}], noise sampled at t = k dt",
+                tick_label(dt),
+                tick_label(s.t_end)
+            ),
+        ),
+    };
     format!(
-        "Adversary: Luenberger observer with poles {} ({}), from x_hat(0) = 0.\n\
+        "Adversary: {observer} with poles {} ({}), from x_hat(0) = 0.\n\
          Noise: {} sinusoids per sensor, amplitude {}, frequencies in (0, {}], seed {}.\n\
-         x(0) = [{}] ({}).\n\
-         Exact first-order-hold simulation on t in [0, {}] with step {} (n = {}, {} sensors).\n",
+         x(0) = [{x0}] ({}).\n\
+         {run} (n = {}, {} sensors).\n",
         pole_list(&setup.poles),
         setup.poles_source,
         s.noise.count,
         tick_label(s.noise.magnitude),
         sig3(s.noise.max_freq_hz),
         s.seed,
-        setup
-            .x0
-            .iter()
-            .map(|v| sig3(*v))
-            .collect::<Vec<_>>()
-            .join(", "),
         setup.x0_source,
-        tick_label(s.t_end),
-        tick_label(step),
         problem.n(),
         problem.p(),
     )

@@ -5,7 +5,7 @@ use nalgebra::DVector;
 
 use super::poles::group_poles;
 use super::robust::singular_values;
-use super::{PlaceError, PlaceSettings, Role, check_inputs, dim};
+use super::{PlaceError, PlaceSettings, Role, check_inputs};
 use crate::Mat;
 
 /// Ackermann's formula for a single input: `F = e_n' [b, Ab, .., A^{n-1} b]^-1 phi(A)`, with
@@ -15,12 +15,8 @@ use crate::Mat;
 /// unstable for large `n` (it inverts the controllability matrix); use [`place`] in practice.
 pub fn ackermann(a: &Mat, b: &Mat, poles: &[(f64, f64)]) -> Result<Mat, PlaceError> {
     let n = a.nrows();
-    if a.ncols() != n {
-        return Err(dim("A", format!("{n}x{n}"), a));
-    }
-    if b.nrows() != n || b.ncols() != 1 {
-        return Err(dim("b (Ackermann is single-input)", format!("{n}x1"), b));
-    }
+    crate::linalg::check_square(a, n, "A")?;
+    crate::linalg::check_shape(b, n, 1, "b (Ackermann is single-input)")?;
     check_inputs(a, b, poles, Role::Feedback)?;
     let settings = PlaceSettings::default();
     let groups = group_poles(poles, settings.group_tolerance)?;

@@ -42,27 +42,16 @@ mod robust;
 pub use ackermann::ackermann;
 
 use crate::Mat;
+use crate::linalg::{LinalgError, check_finite, check_square};
 use robust::place_impl;
 
 /// Errors of pole placement.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlaceError {
-    /// Matrix dimensions do not fit together.
-    #[error("dimension mismatch in {what}: expected {expected}, got {got}")]
-    Dimension {
-        /// Which operand.
-        what: &'static str,
-        /// Expected shape.
-        expected: String,
-        /// Actual shape.
-        got: String,
-    },
-    /// An input holds NaN or infinity.
-    #[error("{what} contains NaN or infinite entries")]
-    NonFinite {
-        /// Which operand.
-        what: &'static str,
-    },
+    /// An operand is misshapen or holds NaN or infinity ([`LinalgError::Dimension`],
+    /// [`LinalgError::NonFinite`], the checks every layer shares).
+    #[error(transparent)]
+    Input(#[from] LinalgError),
     /// The number of requested poles differs from the state dimension.
     #[error("wrong number of poles: expected {expected} (the state dimension), got {got}")]
     PoleCount {
@@ -225,41 +214,28 @@ pub fn place_observer_with(
 /// (`len = C.ncols()`).
 fn check_shapes(a: &Mat, len: usize, role: Role) -> Result<(), PlaceError> {
     let n = a.nrows();
-    if a.ncols() != n {
-        return Err(dim("A", format!("{n}x{n}"), a));
-    }
+    check_square(a, n, "A")?;
     if len != n {
         let unit = match role {
             Role::Feedback => "rows",
             Role::Observer => "columns",
         };
-        return Err(PlaceError::Dimension {
+        return Err(LinalgError::Dimension {
             what: role.input(),
             expected: format!("{n} {unit}"),
             got: format!("{len} {unit}"),
-        });
+        }
+        .into());
     }
     Ok(())
 }
 
-fn dim(what: &'static str, expected: String, m: &Mat) -> PlaceError {
-    PlaceError::Dimension {
-        what,
-        expected,
-        got: format!("{}x{}", m.nrows(), m.ncols()),
-    }
-}
-
 fn check_inputs(a: &Mat, b: &Mat, poles: &[(f64, f64)], role: Role) -> Result<(), PlaceError> {
     let n = a.nrows();
-    if !a.iter().all(|v| v.is_finite()) {
-        return Err(PlaceError::NonFinite { what: "A" });
-    }
-    if !b.iter().all(|v| v.is_finite()) {
-        return Err(PlaceError::NonFinite { what: role.input() });
-    }
+    check_finite(a, "A")?;
+    check_finite(b, role.input())?;
     if poles.iter().any(|p| !p.0.is_finite() || !p.1.is_finite()) {
-        return Err(PlaceError::NonFinite { what: "poles" });
+        return Err(LinalgError::NonFinite { what: "poles" }.into());
     }
     if poles.len() != n {
         return Err(PlaceError::PoleCount {

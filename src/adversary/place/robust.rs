@@ -68,9 +68,10 @@ impl<T: ComplexField<RealField = f64>> NullSolver<T> {
         // A pole near f64::MAX overflows `U_1'(A - l I)`; nalgebra's SVD panics on the NaN that
         // follows (fuzz regression `place_pole_overflow`).
         if !nmat.iter().all(|v| v.clone().is_finite()) {
-            return Err(PlaceError::NonFinite {
+            return Err(crate::linalg::LinalgError::NonFinite {
                 what: "U_1'(A - pole I) (a pole too large for double precision)",
-            });
+            }
+            .into());
         }
         let mut padded = DMatrix::<T>::zeros(n, n);
         padded.view_mut((0, 0), (k, n)).copy_from(&nmat);
