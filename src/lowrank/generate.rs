@@ -47,26 +47,29 @@ pub struct SparseModel {
 /// format), `B.mtx`, `C.mtx`, `Cq.mtx` (`weights.Q_factor`) and `E.mtx` (`weights.V_factor`)
 /// (array format), with `R` inline (the format of [`crate::model::sparse`]). Creates `dir`;
 /// returns the path of `problem.toml`. No `lambda` is written: give it on the command line.
+///
+/// Every file is written atomically and `dir/manifest.json` last
+/// ([`crate::report::output::OutputDir`]): a run killed halfway leaves no file that looks
+/// complete and no manifest.
 pub fn write_problem(
     model: &SparseModel,
     dir: &std::path::Path,
 ) -> Result<std::path::PathBuf, LowRankError> {
-    let io = |origin: &std::path::Path| {
-        let origin = origin.display().to_string();
-        move |e: std::io::Error| LowRankError::Io {
-            origin,
-            message: e.to_string(),
-        }
+    let io = |e: crate::report::output::OutputError| LowRankError::Io {
+        origin: dir.display().to_string(),
+        message: e.to_string(),
     };
-    std::fs::create_dir_all(dir).map_err(io(dir))?;
-    super::mtx::write_sparse(&dir.join("A.mtx"), &model.a)?;
+    let mut out = crate::report::output::OutputDir::open(dir, &[]).map_err(io)?;
+    out.write("A.mtx", super::mtx::sparse_to_string(&model.a).as_bytes())
+        .map_err(io)?;
     for (name, m) in [
         ("B.mtx", &model.b),
         ("C.mtx", &model.c),
         ("Cq.mtx", &model.cq),
         ("E.mtx", &model.e),
     ] {
-        super::mtx::write_dense(&dir.join(name), m)?;
+        out.write(name, super::mtx::dense_to_string(m).as_bytes())
+            .map_err(io)?;
     }
     let rows: Vec<String> = (0..model.r.nrows())
         .map(|i| {
@@ -97,9 +100,9 @@ pub fn write_problem(
         model.name,
         rows.join(", ")
     );
-    let path = dir.join("problem.toml");
-    std::fs::write(&path, text).map_err(io(&path))?;
-    Ok(path)
+    out.write("problem.toml", text.as_bytes()).map_err(io)?;
+    out.finish().map_err(io)?;
+    Ok(dir.join("problem.toml"))
 }
 
 /// The grid size `N` whose `N^2` is nearest to `n` (at least 1).
