@@ -95,8 +95,9 @@ pub struct SweepSpec {
     pub trace_inverse_method: Method,
     /// The `lambda` values (absolute), increasing.
     pub lambdas: Vec<f64>,
-    /// Every other design parameter (`epsilon`, `delta`, iteration and time limits, the CCP
-    /// split); its `objective`, `method` and `lambda` are set per point.
+    /// Every other design parameter (`epsilon`, `delta`, the iteration limit, the CCP split);
+    /// its `objective`, `method` and `lambda` are set per point. Its `time_limit` is one
+    /// deadline for the whole sweep ([`run_points`]).
     pub design: DesignSpec,
 }
 
@@ -438,6 +439,11 @@ impl SweepReport {
 
 /// Solve every `(lambda, problem)` pair of `spec` (in parallel on the current rayon pool) and
 /// check each design against `bounds`; `on_done` is called after each design.
+///
+/// `spec.design.time_limit` is one deadline for the whole sweep, from this call
+/// ([`crate::design::Hooks::deadline`]): a design running at the deadline returns its best
+/// feasible result, and the points not reached by then come back as `K*` (always feasible),
+/// all with status `time_limit` and checked against their bounds like any other point.
 pub fn run_points(
     problem: &Problem,
     nominal: &Lqr,
@@ -446,6 +452,10 @@ pub fn run_points(
     on_done: &(dyn Fn() + Sync),
 ) -> Vec<SweepPoint> {
     let objs = spec.objective.objectives();
+    let deadline = spec
+        .design
+        .time_limit
+        .and_then(|d| Instant::now().checked_add(d));
     let tasks: Vec<(usize, Objective)> = (0..spec.lambdas.len())
         .flat_map(|i| objs.iter().map(move |&o| (i, o)))
         .collect();
@@ -458,10 +468,15 @@ pub fn run_points(
                 method: Some(method),
                 lambda: Some(spec.lambdas[i]),
                 relative: false,
+                time_limit: None,
                 ..spec.design.clone()
             };
             let start = Instant::now();
-            let r = design::solve_with(problem, nominal, &ds, Hooks::default())
+            let hooks = Hooks {
+                deadline,
+                ..Hooks::default()
+            };
+            let r = design::solve_with(problem, nominal, &ds, hooks)
                 .map_err(|e| format!("design failed: {e}"));
             let out = ObjectiveOutcome::of(
                 problem,
@@ -507,7 +522,14 @@ pub fn sweep(
     }
     .validate()?;
     for objective in spec.objective.objectives() {
-        design::check_available(problem, spec.method_for(objective))?;
+        let method = spec.method_for(objective);
+        design::check_available(problem, method)?;
+        let one = DesignSpec {
+            objective,
+            method: Some(method),
+            ..spec.design.clone()
+        };
+        design::check_size(problem, &one)?;
     }
     let nominal = crate::lqr::lqr_for(problem)?;
     let bounds = Bounds::new(problem, &nominal, spec.design.epsilon)?;

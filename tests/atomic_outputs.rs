@@ -160,3 +160,68 @@ fn a_finished_run_lists_every_file_in_its_manifest() {
     assert_eq!(again.status.code(), Some(0));
     assert!(out.join("manifest.json").exists());
 }
+
+#[test]
+fn generate_writes_its_files_atomically_with_a_manifest_last() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("net");
+    let o = advobs()
+        .args(["generate", "network", "--nodes", "60", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let mut names: Vec<String> = manifest["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e["name"].as_str().unwrap().to_string())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["A.mtx", "B.mtx", "C.mtx", "Cq.mtx", "E.mtx", "problem.toml"]
+    );
+    // Nothing else on disk (no temporary file left), and every listed file is whole: its size
+    // and SHA-256 are the manifest's, and the problem file loads.
+    let mut on_disk: Vec<String> = outputs(&out)
+        .iter()
+        .map(|p| p.strip_prefix(&out).unwrap().to_string_lossy().into_owned())
+        .filter(|n| n != "manifest.json")
+        .collect();
+    on_disk.sort();
+    assert_eq!(on_disk, names);
+    let partial = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".partial-"))
+        .count();
+    assert_eq!(partial, 0, "temporary files left");
+    for e in manifest["files"].as_array().unwrap() {
+        let p = out.join(e["name"].as_str().unwrap());
+        let bytes = std::fs::read(&p).unwrap();
+        assert_eq!(e["bytes"].as_u64(), Some(bytes.len() as u64));
+        assert_eq!(
+            e["sha256"].as_str().unwrap(),
+            advobs::report::output::sha256_file(&p).unwrap()
+        );
+    }
+    advobs::model::LoadedProblem::load(&out.join("problem.toml")).expect("the problem loads");
+    // A file in the way of the directory is a one-line input error (exit 2), nothing written.
+    let blocked = dir.path().join("blocked");
+    std::fs::write(&blocked, b"x").unwrap();
+    let o = advobs()
+        .args(["generate", "network", "--nodes", "60", "--out"])
+        .arg(&blocked)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(String::from_utf8_lossy(&o.stderr).lines().count(), 1);
+}

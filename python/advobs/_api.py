@@ -538,6 +538,7 @@ def design(
     time_limit: Optional[float] = None,
     split: Optional[str] = None,
     progress: Optional[Callable[[dict], Any]] = None,
+    force: bool = False,
 ) -> Design:
     """Design a gain that hides the state from the adversary within a cost budget.
 
@@ -567,9 +568,13 @@ def design(
         Algorithm 2's tolerance on ``|tr(Y_j - Y_{j-1})|`` (default 1e-3).
     max_iterations : int, optional
     time_limit : float, optional
-        Seconds (gradient method).
+        Wall-clock seconds (every method): the best feasible gain so far (at least ``K*``) is
+        returned with status ``"time_limit"`` (not certified).
     split : {"whitened", "scaled", "paper"}, optional
         Algorithm 2's convex-concave split (default ``whitened``).
+    force : bool
+        Run ``sdp`` / ``ccp`` even when the size guard estimates them beyond its limits (4 GiB,
+        10 minutes); without it such a call raises :class:`InputError` naming the estimate.
     progress : callable, optional
         Called with each iteration's record (a dict: ``iteration``, ``T``, ``trace_y``,
         ``lq_excess``, ``feasible``, ``seconds``, ...) as soon as it is known (Algorithm 2).
@@ -607,6 +612,7 @@ def design(
         time_limit,
         split,
         progress,
+        force,
     )
     out = Design(data, c, w, reasons)
     _warn(f"the design ({out.method}, lambda = {out.lam:g})", out.verdict, out.notes)
@@ -751,6 +757,7 @@ def sweep(
     threads: Optional[int] = None,
     progress: Optional[Callable[[int, int], Any]] = None,
     warn: bool = True,
+    force: bool = False,
 ) -> Sweep:
     """Solve Problems 1 and/or 2 at every ``lambda`` and check the Section III bounds on each.
 
@@ -771,6 +778,11 @@ def sweep(
         ``progress(done, total)`` after each design.
     warn : bool
         Warn when some point is not certified.
+    time_limit : float, optional
+        One wall-clock deadline for the whole sweep (points not reached return ``K*`` with
+        status ``"time_limit"``).
+    force : bool
+        As for :func:`design`.
 
     Returns
     -------
@@ -792,6 +804,7 @@ def sweep(
         split,
         threads,
         progress,
+        force,
     )
     out = Sweep(data)
     if warn and not out.certified.all():

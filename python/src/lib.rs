@@ -486,6 +486,7 @@ fn design_spec(
     max_iterations: Option<i64>,
     time_limit: Option<f64>,
     split: Option<&str>,
+    force: bool,
 ) -> PyResult<DesignSpec> {
     let base = DesignSpec::for_problem(problem);
     let max_iterations = match max_iterations {
@@ -518,6 +519,7 @@ fn design_spec(
         max_iterations,
         time_limit,
         split: split.map(parse::<Split>).transpose()?.unwrap_or(base.split),
+        force,
     };
     spec.validate().map_err(design_err)?;
     Ok(spec)
@@ -532,7 +534,7 @@ fn record_value(rec: &IterationRecord) -> serde_json::Value {
 #[pyfunction(name = "design")]
 #[pyo3(signature = (problem, objective="trace", method=None, lam=None, relative=false,
                     epsilon=None, delta=None, max_iterations=None, time_limit=None, split=None,
-                    progress=None))]
+                    progress=None, force=false))]
 #[allow(clippy::too_many_arguments)]
 fn py_design(
     py: Python<'_>,
@@ -547,6 +549,7 @@ fn py_design(
     time_limit: Option<f64>,
     split: Option<&str>,
     progress: Option<Py<PyAny>>,
+    force: bool,
 ) -> PyResult<(Py<PyAny>, bool, &'static str, Vec<String>)> {
     let p = problem.inner.clone();
     let spec = design_spec(
@@ -560,6 +563,7 @@ fn py_design(
         max_iterations,
         time_limit,
         split,
+        force,
     )?;
     let cancel = CancelToken::new();
     let token = cancel.clone();
@@ -584,6 +588,7 @@ fn py_design(
         let hooks = Hooks {
             on_iteration: Some(&mut on_iteration),
             cancel: Some(token.clone()),
+            ..Hooks::default()
         };
         let r = design::solve_with(&p, &nominal, &spec, hooks);
         if let Some(e) = callback_error {
@@ -915,7 +920,7 @@ fn experiment_err(e: ExperimentError) -> PyErr {
 #[pyfunction]
 #[pyo3(signature = (problem, lambdas, objective="both", methods=Vec::new(), epsilon=None,
                     delta=None, max_iterations=None, time_limit=None, split=None, threads=None,
-                    progress=None))]
+                    progress=None, force=false))]
 #[allow(clippy::too_many_arguments)]
 fn sweep_lambdas(
     py: Python<'_>,
@@ -930,6 +935,7 @@ fn sweep_lambdas(
     split: Option<&str>,
     threads: Option<usize>,
     progress: Option<Py<PyAny>>,
+    force: bool,
 ) -> PyResult<Py<PyAny>> {
     let p = problem.inner.clone();
     let sweep_objective = parse::<SweepObjective>(objective)?;
@@ -952,6 +958,7 @@ fn sweep_lambdas(
         max_iterations,
         time_limit,
         split,
+        force,
     )?;
     let spec = SweepSpec {
         objective: sweep_objective,

@@ -719,9 +719,11 @@ pub struct Comparison {
 }
 
 /// Compare `K*`, Problem 1's gain (`p1`) and Problem 2's gain (`p2`) under `setup` (the paper's
-/// Figure 4). `spec` carries `lambda` and the other design parameters. A nominal run that cannot
-/// be simulated is an error (the setup is at fault); a design that fails is recorded as a
-/// [`Failure`] unless its error is the caller's input.
+/// Figure 4). `spec` carries `lambda` and the other design parameters; its `time_limit` is one
+/// deadline for both designs (a design cut short returns its best feasible gain with status
+/// `time_limit`, which is simulated like any other and makes the comparison not certified).
+/// A nominal run that cannot be simulated is an error (the setup is at fault); a design that
+/// fails is recorded as a [`Failure`] unless its error is the caller's input.
 pub fn compare(
     problem: &Problem,
     nominal: &Lqr,
@@ -731,6 +733,10 @@ pub fn compare(
     p2: Method,
 ) -> Result<Comparison, ExperimentError> {
     let lambda = spec.absolute_lambda(nominal.cost)?;
+    // One deadline for both designs (they run in parallel).
+    let deadline = spec
+        .time_limit
+        .and_then(|d| std::time::Instant::now().checked_add(d));
     let nominal_gain = GainChoice::nominal(nominal);
     let (nom_record, nom_run) = simulate_gain(problem, setup, "K* (nominal)", &nominal_gain)?;
     let design = |objective, method| {
@@ -740,7 +746,11 @@ pub fn compare(
             ..spec.clone()
         };
         s.validate()?;
-        design::solve_with(problem, nominal, &s, Hooks::default())
+        let hooks = Hooks {
+            deadline,
+            ..Hooks::default()
+        };
+        design::solve_with(problem, nominal, &s, hooks)
     };
     let (d1, d2) = rayon::join(
         || design(Objective::Trace, p1),

@@ -157,8 +157,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let problem = load_problem(&args.file)?;
     let lambda = positive_param("lambda", args.lambda, problem.design.lambda, None)?;
     let epsilon = common::epsilon(args.epsilon, &problem)?;
-    let nominal = crate::lqr::lqr_for(&problem)
-        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    let nominal = common::nominal_of(&problem, &args.file)?;
     let constants = Bounds::new(&problem, &nominal, epsilon)
         .map_err(|e| CliError::Failed(format!("computing the bounds' constants: {e}")))?;
     let verdict = constants.verdict(&nominal);
@@ -174,14 +173,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         println!("{}", to_json(&report)?);
     } else {
         print!("{}", report_text(&report));
-        println!(
-            "Status: {}",
-            if ok {
-                "certified"
-            } else {
-                "NOT certified (a residual check failed)"
-            }
-        );
+        common::print_status(ok, "", "a residual check failed");
     }
     Ok(Outcome::of(&verdict))
 }

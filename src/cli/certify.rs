@@ -191,8 +191,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             })?
         }
     };
-    let nominal = crate::lqr::lqr_for(&problem)
-        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    let nominal = common::nominal_of(&problem, &args.file)?;
     let certificate = bounds::certify(&problem, &nominal, &k, &subsets, epsilon, CERTIFY_TOLERANCE)
         .map_err(|e| match e {
             bounds::BoundsError::Analysis(a) => {
@@ -217,13 +216,10 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         if report.certificate.subsets.is_empty() {
             println!("(C has a single row: there is no proper subset to check)");
         }
-        println!(
-            "Status: {}",
-            if ok {
-                "certified (every inequality holds)"
-            } else {
-                "NOT certified (an inequality or a residual check failed; see the table)"
-            }
+        common::print_status(
+            ok,
+            " (every inequality holds)",
+            "an inequality or a residual check failed; see the table",
         );
     }
     Ok(Outcome::of(&verdict))

@@ -3,11 +3,100 @@
 use super::CliError;
 use crate::Vector;
 use crate::design::trace_inverse_ccp::Split;
-use crate::design::{Method, Objective};
+use crate::design::{DesignSpec, Method, Objective};
 use crate::model::Problem;
 use crate::report::{output, plot};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use std::path::Path;
+
+/// The solver options shared by `design`, `sweep`, `compare` and `simulate`
+/// (`#[command(flatten)]` into each command's arguments).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct SolverArgs {
+    /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
+    #[arg(long)]
+    pub epsilon: Option<f64>,
+    /// CCP stopping tolerance delta on |tr(Y_j - Y_{j-1})| (default: the file's, else 1e-3).
+    #[arg(long)]
+    pub delta: Option<f64>,
+    /// Iteration limit of the iterative methods.
+    #[arg(long)]
+    pub max_iterations: Option<usize>,
+    /// Wall-clock limit in seconds of the command's designs (every method; one deadline for all
+    /// of them): a design cut short returns its best feasible gain (at least K*) with status
+    /// `time_limit`, and the command exits with 1.
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
+    /// Run `--method sdp` / `--method ccp` even when the size guard estimates their memory or
+    /// time beyond its limits (4 GiB, 10 minutes).
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl SolverArgs {
+    /// `base` (the problem file's [`DesignSpec`]) with these options on top; a bad value is an
+    /// input error naming its flag (exit 2).
+    pub fn apply(&self, base: DesignSpec) -> Result<DesignSpec, CliError> {
+        Ok(DesignSpec {
+            epsilon: positive_param("epsilon", self.epsilon, None, Some(base.epsilon))?,
+            delta: positive_param("delta", self.delta, None, Some(base.delta))?,
+            max_iterations: self.max_iterations.or(base.max_iterations),
+            time_limit: time_limit(self.time_limit)?,
+            force: self.force,
+            ..base
+        })
+    }
+
+    /// The flags given, by name (for a command that accepts them only with another flag).
+    pub fn given(&self) -> Vec<&'static str> {
+        [
+            ("--epsilon", self.epsilon.is_some()),
+            ("--delta", self.delta.is_some()),
+            ("--max-iterations", self.max_iterations.is_some()),
+            ("--time-limit", self.time_limit.is_some()),
+            ("--force", self.force),
+        ]
+        .into_iter()
+        .filter_map(|(name, set)| set.then_some(name))
+        .collect()
+    }
+}
+
+/// `--time-limit SECONDS` as a duration (positive and finite).
+pub fn time_limit(seconds: Option<f64>) -> Result<Option<std::time::Duration>, CliError> {
+    match seconds {
+        Some(s) => {
+            let s = positive_param("time-limit", Some(s), None, None)?;
+            std::time::Duration::try_from_secs_f64(s)
+                .map(Some)
+                .map_err(|e| CliError::Input(format!("--time-limit {s}: {e}")))
+        }
+        None => Ok(None),
+    }
+}
+
+/// Load and validate a dense problem file and compute its nominal LQR design (errors are exit
+/// code 2, naming the file).
+pub fn load_with_nominal(path: &Path) -> Result<(Problem, crate::lqr::Lqr), CliError> {
+    let problem = load_problem(path)?;
+    let nominal = nominal_of(&problem, path)?;
+    Ok((problem, nominal))
+}
+
+/// The nominal LQR design of `problem`, read from `path` (a failure is exit code 2, naming the
+/// file: the problem file is at fault).
+pub fn nominal_of(problem: &Problem, path: &Path) -> Result<crate::lqr::Lqr, CliError> {
+    crate::lqr::lqr_for(problem).map_err(|e| CliError::Input(format!("{}: {e}", path.display())))
+}
+
+/// Print the closing `Status:` line of a command: `certified` or `NOT certified (why)`.
+pub fn print_status(certified: bool, what: &str, why: &str) {
+    if certified {
+        println!("Status: certified{what}");
+    } else {
+        println!("Status: NOT certified ({why})");
+    }
+}
 
 /// Load and validate a problem file (errors are exit code 2).
 ///

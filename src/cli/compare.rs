@@ -60,15 +60,10 @@ pub struct Args {
     /// Problem 2's algorithm.
     #[arg(long, value_parser = methods_of(Objective::TraceInverse), default_value = "ccp")]
     pub p2_method: Method,
-    /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
-    #[arg(long)]
-    pub epsilon: Option<f64>,
-    /// CCP stopping tolerance delta (default: the file's, else 1e-3).
-    #[arg(long)]
-    pub delta: Option<f64>,
-    /// Iteration limit of the iterative design methods.
-    #[arg(long)]
-    pub max_iterations: Option<usize>,
+    /// Epsilon, delta, iteration and time limits (`--time-limit`: one deadline for both
+    /// designs), the size guard.
+    #[command(flatten)]
+    pub solver: common::SolverArgs,
     /// Observer, noise, horizon and output options.
     #[command(flatten)]
     pub sim: SimOptions,
@@ -119,18 +114,13 @@ fn ratio(a: &[f64], b: &[f64]) -> Vec<f64> {
 
 /// Run `advobs compare`.
 pub fn run(args: Args) -> Result<Outcome, CliError> {
-    let problem = super::common::load_problem(&args.file)?;
-    let nominal = crate::lqr::lqr_for(&problem)
-        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    let (problem, nominal) = common::load_with_nominal(&args.file)?;
     let spec = simulate::design_spec(
         &problem,
         Objective::Trace,
         None,
-        args.lambda,
-        args.relative,
-        args.epsilon,
-        args.delta,
-        args.max_iterations,
+        (args.lambda, args.relative),
+        &args.solver,
     )?;
     let lambda = spec.absolute_lambda(nominal.cost).map_err(design_error)?;
     let setup = simulate::resolve(&problem, &nominal, &args.sim)?;
@@ -281,14 +271,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             }
         }
         println!("Wrote {} in {}.", report.files.join(", "), out.display());
-        println!(
-            "Status: {}",
-            if status.is_certified() {
-                "certified"
-            } else {
-                "NOT certified (see above)"
-            }
-        );
+        common::print_status(status.is_certified(), "", "see above");
     }
     Ok(if status.is_certified() {
         Outcome::Certified

@@ -1,6 +1,6 @@
 //! `advobs design FILE --objective trace|trace-inverse --lambda L [--method ...] [--json]`.
 
-use super::common::{self, load_any, positive_param, to_json};
+use super::common::{self, load_any, to_json};
 use super::lqr::metrics_text;
 use super::{CliError, Outcome};
 use crate::design::lowrank::{Design, LowRankResult};
@@ -29,19 +29,9 @@ pub struct Args {
     /// Interpret --lambda as a fraction of the optimal cost J*.
     #[arg(long)]
     pub relative: bool,
-    /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
-    #[arg(long)]
-    pub epsilon: Option<f64>,
-    /// CCP stopping tolerance delta on |tr(Y_j - Y_{j-1})| (default: the file's, else 1e-3).
-    #[arg(long)]
-    pub delta: Option<f64>,
-    /// Iteration limit of the iterative methods.
-    #[arg(long)]
-    pub max_iterations: Option<usize>,
-    /// Wall-clock limit in seconds (gradient method; status `time_limit` when it cuts the run
-    /// short, with the best feasible gain found).
-    #[arg(long, value_name = "SECONDS")]
-    pub time_limit: Option<f64>,
+    /// Epsilon, delta, iteration and time limits, the size guard.
+    #[command(flatten)]
+    pub solver: common::SolverArgs,
     /// Convex-concave split of Algorithm 2 (`--method ccp`): `whitened` (default; the paper's
     /// split written in Y_j^{-1/2} Y Y_j^{-1/2}, converges in tens of iterations), `scaled`, or
     /// `paper` (Lemma 4 exactly as printed; can creep for hundreds of iterations).
@@ -63,27 +53,11 @@ pub fn spec(args: &Args, defaults: &DesignDefaults) -> Result<DesignSpec, CliErr
         method: args.method,
         lambda: args.lambda.or(base.lambda),
         relative: args.relative,
-        epsilon: args.epsilon.unwrap_or(base.epsilon),
-        delta: args.delta.unwrap_or(base.delta),
-        max_iterations: args.max_iterations.or(base.max_iterations),
-        time_limit: time_limit(args.time_limit)?,
         split: args.split.unwrap_or(base.split),
+        ..args.solver.apply(base)?
     };
     spec.validate().map_err(design_error)?;
     Ok(spec)
-}
-
-/// `--time-limit SECONDS` as a duration (positive and finite).
-pub fn time_limit(seconds: Option<f64>) -> Result<Option<std::time::Duration>, CliError> {
-    match seconds {
-        Some(s) => {
-            let s = positive_param("time-limit", Some(s), None, None)?;
-            std::time::Duration::try_from_secs_f64(s)
-                .map(Some)
-                .map_err(|e| CliError::Input(format!("--time-limit {s}: {e}")))
-        }
-        None => Ok(None),
-    }
 }
 
 /// A design error as the CLI reports it: bad parameters name their flag (exit 2), failures of
@@ -98,7 +72,9 @@ pub fn design_error(e: DesignError) -> CliError {
             "--method {method} does not solve --objective {objective}"
         )),
         e @ DesignError::NotInDiscreteTime { .. } => CliError::Input(format!("--method: {e}")),
-        DesignError::Unsupported { .. } => CliError::Input(e.to_string()),
+        DesignError::Unsupported { .. } | DesignError::TooLarge { .. } => {
+            CliError::Input(e.to_string())
+        }
         e => CliError::Failed(format!("design failed: {e}")),
     }
 }
@@ -165,6 +141,8 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let spec = spec(&args, loaded.design())?;
     let design = match &loaded {
         LoadedProblem::Dense(problem) => {
+            // The size guard before the nominal design: a refusal is immediate.
+            design::check_size(problem, &spec).map_err(design_error)?;
             let nominal = crate::lqr::lqr_for(problem)
                 .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
             Design::Dense(
@@ -187,14 +165,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         println!("{json}");
     } else {
         print!("{text}");
-        println!(
-            "Status: {}",
-            if verdict.is_certified() {
-                "certified"
-            } else {
-                "NOT certified (see notes)"
-            }
-        );
+        common::print_status(verdict.is_certified(), "", "see notes");
     }
     Ok(Outcome::of(&verdict))
 }

@@ -1,6 +1,6 @@
 //! `advobs lqr FILE [--json]`: the nominal design and the adversary's metrics at `K*`.
 
-use super::common::{load_any, to_json};
+use super::common::{self, load_any, to_json};
 use super::{CliError, Outcome};
 use crate::design::lowrank::LowRankMetrics;
 use crate::metrics::{self, GainMetrics};
@@ -239,14 +239,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
                     sp.problem.p()
                 );
                 print!("{}", low_rank_metrics_text(&m));
-                println!(
-                    "Status: {}",
-                    if verdict.is_certified() {
-                        "certified"
-                    } else {
-                        "NOT certified (residual check failed)"
-                    }
-                );
+                common::print_status(verdict.is_certified(), "", "residual check failed");
             }
             return Ok(Outcome::of(&verdict));
         }
@@ -259,8 +252,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         }
         e => e,
     };
-    let nominal = crate::lqr::lqr_for(&problem)
-        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    let nominal = common::nominal_of(&problem, &args.file)?;
     let m = metrics::evaluate(&problem, &nominal, &nominal.k, epsilon)
         .map_err(|e| CliError::Failed(format!("evaluating K*: {e}")))?;
     let ok = m.evidence.verdict().is_certified();
@@ -282,14 +274,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             problem.time_domain.describe()
         );
         print!("{}", metrics_text(&m));
-        println!(
-            "Status: {}",
-            if ok {
-                "certified"
-            } else {
-                "NOT certified (residual or stability check failed)"
-            }
-        );
+        common::print_status(ok, "", "residual or stability check failed");
     }
     Ok(if ok {
         Outcome::Certified

@@ -27,6 +27,11 @@ pub struct Args {
     /// Fewer sweep points and Problem 1 comparisons (for tests); the paper's designs are the same.
     #[arg(long)]
     pub quick: bool,
+    /// Wall-clock limit in seconds for all the designs of the run (one deadline): designs cut
+    /// short return their best feasible gain (at least K*) with status `time_limit`, their
+    /// stages are not certified and the command exits with 1 (the report is still written).
+    #[arg(long, value_name = "SECONDS")]
+    pub time_limit: Option<f64>,
 }
 
 /// The progress line of a stage on stderr, with the elapsed time since `start`.
@@ -92,6 +97,10 @@ fn write_figure(
 
 /// Run `advobs reproduce`.
 pub fn run(args: Args) -> Result<Outcome, CliError> {
+    let spec = ReproduceSpec {
+        quick: args.quick,
+        time_limit: super::common::time_limit(args.time_limit)?,
+    };
     prepare_out(&args.out)?;
     let start = Instant::now();
     eprintln!(
@@ -100,7 +109,6 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         rayon::current_num_threads(),
         if args.quick { ", --quick" } else { "" }
     );
-    let spec = ReproduceSpec { quick: args.quick };
     let mut results = reproduce::run(&spec, &|rec| progress(start, rec))
         .map_err(|e| CliError::Failed(e.to_string()))?;
 
@@ -165,14 +173,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         println!("  {:<58} {:>13} {:>7.2} s", s.name, s.status, s.seconds);
     }
     let all_ok = results.status.is_certified();
-    println!(
-        "Status: {}",
-        if all_ok {
-            "certified (every stage)"
-        } else {
-            "NOT certified (see the report's stage notes)"
-        }
-    );
+    super::common::print_status(all_ok, " (every stage)", "see the report's stage notes");
     Ok(if all_ok {
         Outcome::Certified
     } else {

@@ -12,8 +12,7 @@
 //! `advobs compare` ([`SimOptions`]), its parsing and the file writing live here.
 
 use super::common::{
-    self, load_problem, make_out_dir, parse_poles, parse_vector, positive_param, to_json,
-    write_figure, write_out,
+    self, make_out_dir, parse_poles, parse_vector, positive_param, to_json, write_figure, write_out,
 };
 use super::design::design_error;
 use super::{CliError, Outcome};
@@ -114,15 +113,9 @@ pub struct Args {
     /// Trade-off lambda of the design (default: the file's [design] lambda).
     #[arg(long, requires = "objective")]
     pub lambda: Option<f64>,
-    /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
-    #[arg(long, requires = "objective")]
-    pub epsilon: Option<f64>,
-    /// CCP stopping tolerance delta (default: the file's, else 1e-3).
-    #[arg(long, requires = "objective")]
-    pub delta: Option<f64>,
-    /// Iteration limit of the iterative design methods.
-    #[arg(long, requires = "objective")]
-    pub max_iterations: Option<usize>,
+    /// The design's epsilon, delta, iteration and time limits, size guard (with --objective).
+    #[command(flatten)]
+    pub solver: common::SolverArgs,
     /// Observer, noise, horizon and output options.
     #[command(flatten)]
     pub sim: SimOptions,
@@ -224,17 +217,13 @@ pub fn experiment_error(e: ExperimentError) -> CliError {
 }
 
 /// The design for `--objective`, resolved like `advobs design` does (the file's [`DesignSpec`]
-/// with the flags on top).
-#[allow(clippy::too_many_arguments)]
+/// with the flags on top): `(lambda, relative)` and the shared solver options.
 pub fn design_spec(
     problem: &Problem,
     objective: Objective,
     method: Option<Method>,
-    lambda: Option<f64>,
-    relative: bool,
-    epsilon: Option<f64>,
-    delta: Option<f64>,
-    max_iterations: Option<usize>,
+    (lambda, relative): (Option<f64>, bool),
+    solver: &common::SolverArgs,
 ) -> Result<DesignSpec, CliError> {
     let base = DesignSpec::for_problem(problem);
     let spec = DesignSpec {
@@ -242,20 +231,21 @@ pub fn design_spec(
         method,
         lambda: lambda.or(base.lambda),
         relative,
-        epsilon: epsilon.unwrap_or(base.epsilon),
-        delta: delta.unwrap_or(base.delta),
-        max_iterations: max_iterations.or(base.max_iterations),
-        ..base
+        ..solver.apply(base)?
     };
     spec.validate().map_err(design_error)?;
+    crate::design::check_size(problem, &spec).map_err(design_error)?;
     Ok(spec)
 }
 
 /// Run `advobs simulate`.
 pub fn run(args: Args) -> Result<Outcome, CliError> {
-    let problem = load_problem(&args.file)?;
-    let nominal = crate::lqr::lqr_for(&problem)
-        .map_err(|e| CliError::Input(format!("{}: {e}", args.file.display())))?;
+    if let (None, [flag, ..]) = (args.objective, args.solver.given().as_slice()) {
+        return Err(CliError::Input(format!(
+            "{flag} applies to a design: give --objective trace|trace-inverse"
+        )));
+    }
+    let (problem, nominal) = common::load_with_nominal(&args.file)?;
     let setup = resolve(&problem, &nominal, &args.sim)?;
     let gain = match (&args.gain, args.objective, args.nominal) {
         (Some(path), _, _) => GainChoice {
@@ -269,11 +259,8 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
                 &problem,
                 objective,
                 args.method,
-                args.lambda,
-                false,
-                args.epsilon,
-                args.delta,
-                args.max_iterations,
+                (args.lambda, false),
+                &args.solver,
             )?;
             let r = crate::design::solve_with(&problem, &nominal, &spec, Hooks::default())
                 .map_err(design_error)?;
@@ -376,14 +363,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             println!("note: {n}");
         }
         println!("Wrote {} in {}.", report.files.join(", "), out.display());
-        println!(
-            "Status: {}",
-            if ok {
-                "certified"
-            } else {
-                "NOT certified (see notes)"
-            }
-        );
+        common::print_status(ok, "", "see notes");
     }
     Ok(if ok {
         Outcome::Certified

@@ -47,15 +47,10 @@ pub struct Args {
     /// Space the lambda values logarithmically (default: linearly).
     #[arg(long)]
     pub log: bool,
-    /// Regularisation epsilon of Problem 2 (default: the file's, else 1e-4).
-    #[arg(long)]
-    pub epsilon: Option<f64>,
-    /// CCP stopping tolerance delta (default: the file's, else 1e-3).
-    #[arg(long)]
-    pub delta: Option<f64>,
-    /// Iteration limit of the iterative methods.
-    #[arg(long)]
-    pub max_iterations: Option<usize>,
+    /// Epsilon, delta, iteration and time limits (`--time-limit`: one deadline for the whole
+    /// sweep; the points not reached return K* with status `time_limit`), the size guard.
+    #[command(flatten)]
+    pub solver: common::SolverArgs,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -182,13 +177,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     if args.threads == Some(0) {
         return Err(CliError::Input("--threads must be at least 1".into()));
     }
-    let base = DesignSpec::for_problem(&problem);
-    let design = DesignSpec {
-        epsilon: common::positive_param("epsilon", args.epsilon, None, Some(base.epsilon))?,
-        delta: common::positive_param("delta", args.delta, None, Some(base.delta))?,
-        max_iterations: args.max_iterations.or(base.max_iterations),
-        ..base
-    };
+    let design = args.solver.apply(DesignSpec::for_problem(&problem))?;
     let lambdas = sweep::lambda_grid(args.lambda_min, args.lambda_max, args.points, args.log);
     let spec = SweepSpec {
         objective: args.objective,
@@ -231,13 +220,10 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         for f in &files {
             println!("wrote {}", f.display());
         }
-        println!(
-            "Status: {}",
-            if all_ok {
-                "certified (every point)"
-            } else {
-                "NOT certified (see the failed / not certified points)"
-            }
+        common::print_status(
+            all_ok,
+            " (every point)",
+            "see the failed / not certified points",
         );
     }
     Ok(if all_ok {

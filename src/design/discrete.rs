@@ -190,12 +190,23 @@ pub fn solve_dual(
     let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
     let tol = settings.tolerance;
+    // When the budget stops the search: the feasible end `hi` of the bracket, else K*.
+    let stop = |why, hi: Option<&Point>, solves, iterations, mut notes: Vec<String>| {
+        let status = super::root::stopped_status(why, hi.is_some(), &mut notes);
+        let (k, nu) = hi.map_or((nominal.k.clone(), None), |p| {
+            (p.k.clone(), Some(p.s.exp()))
+        });
+        finish(k, nu, status, solves, iterations, notes)
+    };
 
     // Bracket: lo has f >= 0 (too much excess, nu too small), hi has f <= 0.
     let first = eval(scale.ln(), &mut solves)?;
     let (lo, hi) = if f(&first) >= 0.0 {
         let mut lo = first;
         loop {
+            if let Some(why) = settings.budget.interrupted() {
+                return stop(why, None, solves, 0, notes);
+            }
             if lo.s >= s_hi {
                 return Err(DesignError::DualSearch(
                     DualSearchError::ExcessAboveLambda {
@@ -213,6 +224,9 @@ pub fn solve_dual(
     } else {
         let mut hi = first;
         loop {
+            if let Some(why) = settings.budget.interrupted() {
+                return stop(why, Some(&hi), solves, 0, notes);
+            }
             let next = if hi.s <= s_lo {
                 None
             } else {
@@ -257,14 +271,17 @@ pub fn solve_dual(
     };
 
     // Brent's method on the bracket, as the continuous search's fallback.
-    let (_, best, iterations, converged) = super::root::brent(
+    let (_, best, iterations, converged, why) = super::root::brent(
         (lo.s, lo),
         (hi.s, hi),
         &f,
         tol,
-        settings.max_iterations,
+        (settings.max_iterations, &settings.budget),
         &mut |s| eval(s, &mut solves),
     )?;
+    if let Some(why) = why {
+        return stop(why, Some(&best), solves, iterations, notes);
+    }
     let status = super::root::search_status(converged, iterations, best.excess, lambda, &mut notes);
     let nu = best.s.exp();
     finish(best.k, Some(nu), status, solves, iterations, notes)
@@ -277,6 +294,7 @@ pub fn solve_sdp(
     nominal: &Lqr,
     lambda: f64,
     settings: &SdpDesignSettings,
+    budget: &super::Budget,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
     let start = Instant::now();
@@ -299,7 +317,9 @@ pub fn solve_sdp(
         "{}: the discrete SDP (Schur-complement LMI, docs/discrete-time.md (b))",
         problem.time_domain.describe()
     )];
-    let sol = super::trace_sdp::solve_gain(&settings.sdp, None, build, &mut notes)?;
+    let feasible = |k: &Mat| super::trace_sdp::feasible_gain(problem, nominal, lambda, k);
+    let fallback = (&nominal.k, feasible);
+    let sol = super::trace_sdp::solve_gain(&settings.sdp, budget, build, fallback, &mut notes)?;
     let (k, total_iterations) = (sol.k.clone(), sol.iterations);
     let mut r = finish(
         problem,
@@ -308,13 +328,13 @@ pub fn solve_sdp(
         settings.epsilon,
         k,
         None,
-        Status::Converged,
+        sol.stopped.map_or(Status::Converged, Status::from),
         (0, total_iterations, start),
         notes,
         Method::Sdp,
     )?;
-    r.solver.primal_residual = Some(sol.primal_residual);
-    r.solver.dual_residual = Some(sol.dual_residual);
+    r.solver.primal_residual = Some(sol.primal_residual).filter(|v| v.is_finite());
+    r.solver.dual_residual = Some(sol.dual_residual).filter(|v| v.is_finite());
     r.solver.riccati_solves = None;
     // The SDP's accuracy, not the root finder's, limits the slack: the continuous SDP's rule.
     if r.status == Status::NotCertified

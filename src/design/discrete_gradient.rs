@@ -149,6 +149,9 @@ pub fn solve(
     let mut best = (ev.t, k.clone(), ev.clone());
     let mut iterations = 0usize;
     let mut budget_spent = false;
+    // Set when the time limit or the cancellation flag stopped the run.
+    let mut stopped: Option<crate::cancel::Interrupt> = None;
+    let budget = crate::cancel::Budget::new(settings.cancel.clone(), None, settings.time_limit);
     // Whether the last stage ended by a stall (not by its iteration cap).
     let mut stalled = false;
     let mut notes = vec![format!(
@@ -167,10 +170,8 @@ pub fn solve(
                 budget_spent = true;
                 break 'stages;
             }
-            if let Some(limit) = settings.time_limit
-                && start.elapsed() >= limit
-            {
-                budget_spent = true;
+            if let Some(why) = budget.interrupted() {
+                stopped = Some(why);
                 break 'stages;
             }
             let gv = Mat::from_column_slice(dim, 1, grad.as_slice());
@@ -249,14 +250,15 @@ pub fn solve(
     let (measure, nu) = kkt(&e_best, &k_best, &nominal.k);
     // The rule of the continuous gradient method: below the tolerance, or below 1000x the
     // tolerance after a stall of the last stage.
-    let status =
-        if measure <= settings.tolerance || (stalled && measure <= 1e3 * settings.tolerance) {
-            Status::Converged
-        } else if budget_spent {
-            Status::MaxIterations
-        } else {
-            Status::Stalled
-        };
+    let status = if let Some(why) = stopped {
+        super::stopped_status(why, &mut notes, "returning the best feasible iterate")
+    } else if measure <= settings.tolerance || (stalled && measure <= 1e3 * settings.tolerance) {
+        Status::Converged
+    } else if budget_spent {
+        Status::MaxIterations
+    } else {
+        Status::Stalled
+    };
     notes.push(format!(
         "KKT stationarity {measure:.2e} (tolerance {:.0e}), multiplier estimate {nu:.3e}, \
          T = {t_best:.9e}, T(K*) = {:.9e}",

@@ -91,11 +91,12 @@ pub fn solve_sparse(problem: &SparseProblem, spec: &DesignSpec) -> Result<Design
     }
 }
 
-/// The low-rank dual search's settings under `spec` (its iteration cap).
+/// The low-rank dual search's settings under `spec` (its iteration cap and time limit).
 pub fn low_rank_settings(spec: &DesignSpec) -> LowRankDualSettings {
     let d = LowRankDualSettings::default();
     LowRankDualSettings {
         max_iterations: spec.max_iterations.unwrap_or(d.max_iterations),
+        budget: crate::cancel::Budget::new(None, None, spec.time_limit),
         ..d
     }
 }
@@ -108,8 +109,12 @@ pub(super) fn solve_dense(
     nominal: &Lqr,
     lambda: f64,
     spec: &DesignSpec,
+    budget: &super::Budget,
 ) -> Result<DesignResult, DesignError> {
-    let settings = low_rank_settings(spec);
+    let settings = LowRankDualSettings {
+        budget: budget.clone(),
+        ..low_rank_settings(spec)
+    };
     let lr = crate::model::sparse::low_rank_of(problem)?;
     let lr_nominal = dual::lqr(&lr, &settings.radi)?;
     let d = dual::solve(&lr, &lr_nominal, lambda, &settings)?;

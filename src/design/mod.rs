@@ -16,6 +16,7 @@ pub mod discrete_gradient;
 pub mod gradient;
 pub mod lowrank;
 pub(crate) mod root;
+pub mod size;
 pub mod spec;
 pub mod trace_dual;
 pub mod trace_inverse_ccp;
@@ -23,8 +24,9 @@ pub mod trace_inverse_ccp;
 pub use gradient as trace_inverse_gradient;
 pub mod trace_sdp;
 
-pub use crate::cancel::CancelToken;
+pub use crate::cancel::{Budget, CancelToken, Interrupt};
 pub use lowrank::{Design, LowRankResult, solve_any};
+pub use size::{Estimate, check_size, estimate};
 pub use spec::{DesignSpec, Hooks, check_available, solve, solve_with};
 
 use crate::metrics::{AnalysisError, GainMetrics};
@@ -435,6 +437,23 @@ pub enum DesignError {
     /// The run was cancelled ([`Hooks::cancel`]) before it had a result to return.
     #[error("cancelled before a result was found")]
     Cancelled,
+    /// The size guard ([`size::check_size`]): the method's estimated memory or time is beyond
+    /// [`size::MAX_ESTIMATED_BYTES`] or [`size::MAX_ESTIMATED_SECONDS`].
+    #[error(
+        "{} (--method {}) on n = {n}, m = {m} is too large: estimated {estimate}; use \
+         --method {} (or --force to run it anyway)",
+        estimate.method.objective().problem(),
+        estimate.method,
+        if estimate.method.objective() == Objective::Trace { "dual" } else { "gradient" }
+    )]
+    TooLarge {
+        /// States.
+        n: usize,
+        /// Inputs.
+        m: usize,
+        /// The estimate.
+        estimate: Box<size::Estimate>,
+    },
 }
 
 impl DesignError {
@@ -449,6 +468,7 @@ impl DesignError {
                 | DesignError::MethodObjective { .. }
                 | DesignError::NotInDiscreteTime { .. }
                 | DesignError::Unsupported { .. }
+                | DesignError::TooLarge { .. }
         )
     }
 }
@@ -479,6 +499,25 @@ pub enum DualSearchError {
         /// The largest multiplier tried.
         nu_max: f64,
     },
+}
+
+impl From<Interrupt> for Status {
+    fn from(why: Interrupt) -> Status {
+        match why {
+            Interrupt::Cancelled => Status::Cancelled,
+            Interrupt::TimeLimit => Status::TimeLimit,
+        }
+    }
+}
+
+/// The status of a run that its [`Budget`] stopped ([`Status::TimeLimit`] or
+/// [`Status::Cancelled`]), recording `"<time limit reached|cancelled>: {what}"` in `notes`.
+pub(crate) fn stopped_status(why: Interrupt, notes: &mut Vec<String>, what: &str) -> Status {
+    notes.push(match why {
+        Interrupt::TimeLimit => format!("time limit reached: {what}"),
+        Interrupt::Cancelled => format!("cancelled: {what}"),
+    });
+    why.into()
 }
 
 /// Check that a design parameter is positive and finite.

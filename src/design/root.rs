@@ -7,22 +7,26 @@
 //! error type; the root-finding crates return only the abscissa of a plain `Fn(f64) -> f64`.
 
 use super::Status;
+use crate::cancel::{Budget, Interrupt};
 
 /// Brent's method on the bracket `[a.0, b.0]` with `f(a.1) >= 0 >= f(b.1)` (Brent 1973,
 /// ch. 4: inverse quadratic interpolation or the secant step, bisection when they leave the
 /// bracket or stall). `eval(s)` evaluates a new point at `s`, `f` its signed residual.
 ///
 /// Stops when `|f| <= tol` or the bracket has shrunk to `1e-15` relative, or after
-/// `max_iterations` evaluations. Returns the best point's abscissa and the point, the number of
-/// evaluations and whether it converged.
+/// `max_iterations` evaluations, or when `budget` says so (checked before every evaluation).
+/// Returns the best point's abscissa and the point, the number of evaluations, whether it
+/// converged, and why the budget stopped it: then the point is the bracket's feasible end
+/// (`f <= 0`: excess within `lambda`).
+#[allow(clippy::type_complexity)]
 pub(crate) fn brent<P, E>(
     a: (f64, P),
     b: (f64, P),
     f: &impl Fn(&P) -> f64,
     tol: f64,
-    max_iterations: usize,
+    (max_iterations, budget): (usize, &Budget),
     eval: &mut impl FnMut(f64) -> Result<P, E>,
-) -> Result<(f64, P, usize, bool), E> {
+) -> Result<(f64, P, usize, bool, Option<Interrupt>), E> {
     let ((mut a, mut pa), (mut b, mut pb)) = (a, b);
     let (mut fa, mut fb) = (f(&pa), f(&pb));
     if fa.abs() < fb.abs() {
@@ -36,6 +40,10 @@ pub(crate) fn brent<P, E>(
     let mut iterations = 0;
     let mut converged = fb.abs() <= tol;
     while !converged && iterations < max_iterations {
+        if let Some(why) = budget.interrupted() {
+            let (s, p) = if fb <= 0.0 { (b, pb) } else { (a, pa) };
+            return Ok((s, p, iterations, false, Some(why)));
+        }
         iterations += 1;
         let mut s = if fa != fc && fb != fc {
             a * fb * fc / ((fa - fb) * (fa - fc))
@@ -76,7 +84,19 @@ pub(crate) fn brent<P, E>(
         }
         converged = fb.abs() <= tol || (a - b).abs() <= 1e-15 * b.abs().max(1.0);
     }
-    Ok((b, pb, iterations, converged))
+    Ok((b, pb, iterations, converged, None))
+}
+
+/// The status of a dual search that its budget stopped ([`Status::TimeLimit`] or
+/// [`Status::Cancelled`]), with a note saying what it returns: the feasible end of the bracket
+/// (`feasible`), else `K*` (excess 0, always feasible).
+pub(crate) fn stopped_status(why: Interrupt, feasible: bool, notes: &mut Vec<String>) -> Status {
+    let what = if feasible {
+        "dual search: returning the feasible end of the bracket"
+    } else {
+        "dual search: returning K* (no feasible multiplier evaluated yet)"
+    };
+    super::stopped_status(why, notes, what)
 }
 
 /// The status of a dual search that ran `iterations` steps and ended at `excess`:
@@ -101,13 +121,17 @@ pub(crate) fn search_status(
 #[cfg(test)]
 mod tests {
     use super::brent;
+    use crate::cancel::{Budget, Interrupt};
 
     #[test]
     fn finds_the_cube_root_of_two() {
         // f(s) = 2 - s^3 on [1, 2]: f(1) = 1 >= 0 >= f(2) = -6; the root is 2^(1/3).
         let f = |p: &f64| 2.0 - p * p * p;
         let mut eval = |s: f64| Ok::<f64, ()>(s);
-        let (s, p, its, ok) = brent((1.0, 1.0), (2.0, 2.0), &f, 1e-14, 100, &mut eval).unwrap();
+        let none = Budget::default();
+        let (s, p, its, ok, why) =
+            brent((1.0, 1.0), (2.0, 2.0), &f, 1e-14, (100, &none), &mut eval).unwrap();
+        assert_eq!(why, None);
         assert!(ok && its < 20);
         assert_eq!(s, p);
         assert!((s - 2f64.cbrt()).abs() < 1e-13);
@@ -117,12 +141,22 @@ mod tests {
     fn reports_the_iteration_limit_and_passes_errors_on() {
         let f = |p: &f64| 2.0 - p * p * p;
         let mut eval = |s: f64| Ok::<f64, ()>(s);
-        let (_, _, its, ok) = brent((1.0, 1.0), (2.0, 2.0), &f, 0.0, 2, &mut eval).unwrap();
+        let none = Budget::default();
+        let (_, _, its, ok, _) =
+            brent((1.0, 1.0), (2.0, 2.0), &f, 0.0, (2, &none), &mut eval).unwrap();
         assert!(!ok && its == 2);
         let mut fail = |_: f64| Err::<f64, &str>("no");
         assert_eq!(
-            brent((1.0, 1.0), (2.0, 2.0), &f, 1e-14, 10, &mut fail).unwrap_err(),
+            brent((1.0, 1.0), (2.0, 2.0), &f, 1e-14, (10, &none), &mut fail).unwrap_err(),
             "no"
+        );
+        // A passed deadline stops it before the first evaluation, at the feasible end f <= 0.
+        let past = Budget::until(Some(std::time::Instant::now()));
+        let (s, _, its, ok, why) =
+            brent((1.0, 1.0), (2.0, 2.0), &f, 1e-14, (10, &past), &mut eval).unwrap();
+        assert_eq!(
+            (s, its, ok, why),
+            (2.0, 0, false, Some(Interrupt::TimeLimit))
         );
     }
 }

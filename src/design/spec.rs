@@ -6,12 +6,12 @@
 use super::gradient::{self, GradientSettings};
 use super::trace_inverse_ccp::{self, CcpSettings, Split};
 use super::{
-    CancelToken, DesignError, DesignResult, IterationRecord, Method, Objective, trace_dual,
+    Budget, CancelToken, DesignError, DesignResult, IterationRecord, Method, Objective, trace_dual,
     trace_sdp,
 };
 use crate::lqr::Lqr;
 use crate::model::Problem;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Default regularisation `epsilon` of Problem 2 (the paper's intuitive example, Section V-A).
 pub const DEFAULT_EPSILON: f64 = 1e-4;
@@ -67,11 +67,15 @@ pub struct DesignSpec {
     /// ([`DEFAULT_DUAL_ITERATIONS`] root-finding steps, [`CcpSettings::default`]'s CCP
     /// iterations, [`GradientSettings::default`]'s quasi-Newton iterations). Must be at least 1.
     pub max_iterations: Option<usize>,
-    /// Wall-clock limit of the run (gradient method); the best feasible result found is returned
-    /// with status `time_limit`. Default: none.
+    /// Wall-clock limit of the run, honoured by every method (see [`Hooks::deadline`] for how
+    /// each one stops); the best feasible result found is returned with status `time_limit`.
+    /// Default: none.
     pub time_limit: Option<Duration>,
     /// Algorithm 2's convex-concave split (used for both LMIs). Default: [`DEFAULT_CCP_SPLIT`].
     pub split: Split,
+    /// Run the SDP methods (Algorithm 1, Algorithm 2) even when the size guard
+    /// ([`super::size::check_size`]) estimates them beyond its limits. Default: `false`.
+    pub force: bool,
 }
 
 impl Default for DesignSpec {
@@ -86,6 +90,7 @@ impl Default for DesignSpec {
             max_iterations: None,
             time_limit: None,
             split: DEFAULT_CCP_SPLIT,
+            force: false,
         }
     }
 }
@@ -228,9 +233,18 @@ pub struct Hooks<'a> {
     /// iterate with [`Status::Cancelled`](super::Status::Cancelled); Algorithm 1 checks it at
     /// every interior-point iteration; the gradient method before every iteration of every start
     /// ([`Status::Cancelled`](super::Status::Cancelled) with its best feasible iterate); the
-    /// dual search only before it starts. With nothing to return the run ends in
-    /// [`DesignError::Cancelled`].
+    /// dual searches before every Riccati solve (with the feasible end of the bracket, or `K*`).
+    /// With nothing to return the run ends in [`DesignError::Cancelled`].
     pub cancel: Option<CancelToken>,
+    /// Stop at this instant (e.g. one deadline for all the designs of a sweep); the earlier of
+    /// it and [`DesignSpec::time_limit`] from the start of the run is the run's deadline, checked
+    /// where [`Hooks::cancel`] is: the dual searches return the feasible end of the bracket (or
+    /// `K*`, always feasible), Algorithm 1 hands the time left to Clarabel's `time_limit` and
+    /// returns its last iterate if it is a verified feasible gain (else `K*`), Algorithm 2
+    /// hands the time left to each subproblem and returns its best feasible iterate, the
+    /// gradient methods return their best feasible iterate; all with
+    /// [`Status::TimeLimit`](super::Status::TimeLimit) and the evidence recomputed.
+    pub deadline: Option<Instant>,
 }
 
 /// [`solve`] for a known nominal design `nominal` (the LQR design of `problem`, e.g. shared by
@@ -243,8 +257,10 @@ pub fn solve_with(
 ) -> Result<DesignResult, DesignError> {
     let mut ignore = |_: &IterationRecord| {};
     let on_iteration = hooks.on_iteration.unwrap_or(&mut ignore);
-    let cancel = hooks.cancel.as_ref();
     spec.validate()?;
+    super::size::check_size(problem, spec)?;
+    let budget = Budget::new(hooks.cancel, hooks.deadline, spec.time_limit);
+    let cancel = budget.token();
     if spec.objective == Objective::TraceInverse && problem.v_is_semidefinite() {
         return Err(DesignError::Unsupported {
             message: format!(
@@ -260,7 +276,7 @@ pub fn solve_with(
             nominal,
             spec,
             on_iteration,
-            cancel,
+            &budget,
             &reduced,
             &shift,
         );
@@ -270,39 +286,88 @@ pub fn solve_with(
         return Err(DesignError::Cancelled);
     }
     if problem.is_discrete() {
+        check_available(problem, discrete_method(spec))?;
+    }
+    if budget.interrupted() == Some(super::Interrupt::TimeLimit) {
+        return not_started(problem, nominal, spec, lambda);
+    }
+    let dual = trace_dual::DualSettings {
+        budget: budget.clone(),
+        ..spec.dual_settings()
+    };
+    if problem.is_discrete() {
         let method = discrete_method(spec);
         check_available(problem, method)?;
         return match method {
             Method::Sdp => {
-                super::discrete::solve_sdp(problem, nominal, lambda, &spec.sdp_settings())
+                super::discrete::solve_sdp(problem, nominal, lambda, &spec.sdp_settings(), &budget)
             }
-            Method::Gradient => {
-                super::discrete_gradient::solve(problem, nominal, lambda, &spec.gradient_settings())
-            }
-            _ => super::discrete::solve_dual(problem, nominal, lambda, &spec.dual_settings()),
+            Method::Gradient => super::discrete_gradient::solve(
+                problem,
+                nominal,
+                lambda,
+                &budgeted_gradient(spec, &budget),
+            ),
+            _ => super::discrete::solve_dual(problem, nominal, lambda, &dual),
         };
     }
     match spec.method() {
-        Method::DualLowRank => super::lowrank::solve_dense(problem, nominal, lambda, spec),
-        Method::Dual => trace_dual::solve(problem, nominal, lambda, &spec.dual_settings()),
+        Method::DualLowRank => super::lowrank::solve_dense(problem, nominal, lambda, spec, &budget),
+        Method::Dual => trace_dual::solve(problem, nominal, lambda, &dual),
         Method::Sdp => {
-            trace_sdp::solve_cancellable(problem, nominal, lambda, &spec.sdp_settings(), cancel)
+            trace_sdp::solve_budgeted(problem, nominal, lambda, &spec.sdp_settings(), &budget)
         }
-        Method::Ccp => trace_inverse_ccp::solve_cancellable(
+        Method::Ccp => trace_inverse_ccp::solve_budgeted(
             problem,
             nominal,
             lambda,
             &spec.ccp_settings(),
             on_iteration,
-            cancel,
+            &budget,
         ),
         Method::Gradient => {
-            let settings = GradientSettings {
-                cancel: cancel.cloned(),
-                ..spec.gradient_settings()
-            };
-            gradient::solve(problem, nominal, lambda, &settings)
+            gradient::solve(problem, nominal, lambda, &budgeted_gradient(spec, &budget))
         }
+    }
+}
+
+/// A run whose deadline passed before it started (e.g. the last points of a time-limited
+/// sweep): `K*`, always feasible (excess 0), with [`Status::TimeLimit`](super::Status::TimeLimit)
+/// and its metrics recomputed.
+fn not_started(
+    problem: &Problem,
+    nominal: &Lqr,
+    spec: &DesignSpec,
+    lambda: f64,
+) -> Result<DesignResult, DesignError> {
+    let metrics = crate::metrics::evaluate(problem, nominal, &nominal.k, Some(spec.epsilon))?;
+    Ok(DesignResult {
+        objective: spec.objective,
+        method: if problem.is_discrete() {
+            discrete_method(spec)
+        } else {
+            spec.method()
+        },
+        lambda,
+        status: super::Status::TimeLimit,
+        constraint_slack: lambda - metrics.lq_excess,
+        dual_multiplier: None,
+        solver: super::SolverInfo::default(),
+        metrics,
+        history: None,
+        notes: vec![
+            "time limit reached before the run started: returning K* (always feasible)".into(),
+        ],
+    })
+}
+
+/// The gradient methods' settings under `spec` with `budget`'s token and the time it leaves
+/// (at least a nanosecond: a run that starts at its deadline returns its start, `K*`).
+fn budgeted_gradient(spec: &DesignSpec, budget: &Budget) -> GradientSettings {
+    GradientSettings {
+        cancel: budget.cancel.clone(),
+        time_limit: budget.remaining().map(|d| d.max(Duration::from_nanos(1))),
+        ..spec.gradient_settings()
     }
 }
 
@@ -321,7 +386,7 @@ pub fn check_available(problem: &Problem, method: Method) -> Result<(), DesignEr
 
 /// The method a discrete problem runs: the one asked for, else the dual search for Problem 1
 /// and the gradient method for Problem 2 (Algorithm 2 is not available in discrete time).
-fn discrete_method(spec: &DesignSpec) -> Method {
+pub(super) fn discrete_method(spec: &DesignSpec) -> Method {
     match (spec.method, spec.objective) {
         (Some(m), _) => m,
         (None, Objective::Trace) => Method::Dual,
@@ -338,7 +403,7 @@ fn solve_without_cross(
     nominal: &Lqr,
     spec: &DesignSpec,
     on_iteration: &mut dyn FnMut(&IterationRecord),
-    cancel: Option<&CancelToken>,
+    budget: &Budget,
     reduced: &Problem,
     shift: &crate::Mat,
 ) -> Result<DesignResult, DesignError> {
@@ -348,7 +413,8 @@ fn solve_without_cross(
     };
     let hooks = Hooks {
         on_iteration: Some(on_iteration),
-        cancel: cancel.cloned(),
+        cancel: budget.cancel.clone(),
+        deadline: budget.deadline,
     };
     let mut r = solve_with(reduced, &reduced_nominal, spec, hooks)?;
     let k = &r.metrics.k - shift;

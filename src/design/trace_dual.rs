@@ -69,6 +69,9 @@ pub struct DualSettings {
     pub range: f64,
     /// `epsilon` for reporting `tr(W_eps^-1 V^-1)` (optional).
     pub epsilon: Option<f64>,
+    /// Deadline and cancellation, checked before every Riccati solve; when they stop the search
+    /// the feasible end of the bracket (or `K*`) is returned ([`super::root::stopped_status`]).
+    pub budget: crate::cancel::Budget,
 }
 
 impl Default for DualSettings {
@@ -78,6 +81,7 @@ impl Default for DualSettings {
             max_iterations: 100,
             range: 1e12,
             epsilon: None,
+            budget: crate::cancel::Budget::default(),
         }
     }
 }
@@ -259,6 +263,21 @@ pub fn solve(
             converged = true;
             break;
         }
+        if let Some(why) = settings.budget.interrupted() {
+            // The feasible point closest to the root (smallest s with excess <= lambda), else K*.
+            let feasible = [&lo, &hi, &Some(cur.clone())]
+                .into_iter()
+                .flatten()
+                .filter(|p| f(p) <= 0.0)
+                .min_by(|x, y| x.s.total_cmp(&y.s))
+                .cloned();
+            let status = super::root::stopped_status(why, feasible.is_some(), &mut notes);
+            let (k, nu) = feasible.map_or((nominal.k.clone(), None), |p| (p.k, Some(p.nu)));
+            let counts = (solves, iterations, start);
+            return finish(
+                problem, nominal, lambda, settings, k, nu, status, counts, notes,
+            );
+        }
         // Close to the root the last Newton step is taken on the gain to first order,
         // `K + (dK/ds) ds` with `dK/ds = -R^-1 B' dX/ds`, when the quadratic remainder
         // `|f''| ds^2 / 2` (f'' from the last two derivatives) is far below the tolerance.
@@ -397,12 +416,26 @@ pub fn solve(
                  method on the bracket"
             ));
             let (pa, pb) = ((pa.s, pa), (pb.s, pb));
-            let (_, b, its, ok) =
-                super::root::brent(pa, pb, &f, tol, settings.max_iterations, &mut |s| {
-                    eval(s, &mut solves)
-                })?;
-            best = b;
+            let limits = (settings.max_iterations, &settings.budget);
+            let (_, b, its, ok, why) =
+                super::root::brent(pa, pb, &f, tol, limits, &mut |s| eval(s, &mut solves))?;
             iterations += its;
+            if let Some(why) = why {
+                let status = super::root::stopped_status(why, true, &mut notes);
+                let counts = (solves, iterations, start);
+                return finish(
+                    problem,
+                    nominal,
+                    lambda,
+                    settings,
+                    b.k,
+                    Some(b.nu),
+                    status,
+                    counts,
+                    notes,
+                );
+            }
+            best = b;
             converged = ok;
         } else {
             // The iteration limit came before a bracket of the root: the last point is

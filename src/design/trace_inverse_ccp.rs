@@ -43,7 +43,7 @@
 //! `tr((P(K) - P*) V) <= lambda (1 + 1e-9)`). An iterate that the conic solver leaves a hair over
 //! the budget is pulled toward `K*` (`K* + s (K - K*)`, `s` close to 1) to make it feasible.
 
-use super::{CancelToken, check_positive};
+use super::{Budget, CancelToken, check_positive};
 use super::{DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status};
 use crate::Mat;
 use crate::linalg::{self, LyapunovSolver};
@@ -561,14 +561,14 @@ fn solve_subproblem(
     notes: &mut Vec<String>,
     retried: &mut usize,
     j: usize,
-    cancel: Option<&CancelToken>,
+    budget: &Budget,
 ) -> Result<(SubSolution, Evaluated, usize), (String, usize)> {
     let mut ip = 0usize;
     let mut last = String::new();
     let tol = settings.acceptance_tolerance;
     for (attempt, (s, sp, sy, what)) in attempts(settings).into_iter().enumerate() {
-        if crate::cancel::is_cancelled(cancel) {
-            return Err(("cancelled".into(), ip));
+        if let Some(why) = budget.interrupted() {
+            return Err((format!("{why:?}"), ip));
         }
         let (wp, wy) = (Whitening::of(sp, &lin.p), Whitening::of(sy, &lin.y));
         let (model, hv) = match build(ctx, lin, &wp, &wy, settings.constraint_margin) {
@@ -578,7 +578,7 @@ fn solve_subproblem(
                 continue;
             }
         };
-        let sol = match model.solve_cancellable(&s, cancel) {
+        let sol = match model.solve_cancellable(&budget.sdp_settings(&s), budget.token()) {
             Ok(sol) => sol,
             Err(e) => {
                 last = e.to_string();
@@ -586,8 +586,10 @@ fn solve_subproblem(
             }
         };
         ip += sol.iterations as usize;
-        if crate::cancel::is_cancelled(cancel) {
-            return Err(("cancelled".into(), ip));
+        if let Some(why) = budget.interrupted()
+            && !sol.status.is_solved()
+        {
+            return Err((format!("{why:?}"), ip));
         }
         let k = sol.matrix(&hv.k);
         let p = wp.value(&sol.matrix(&hv.p_hat));
@@ -677,6 +679,25 @@ pub fn solve_cancellable(
     on_iteration: &mut dyn FnMut(&IterationRecord),
     cancel: Option<&CancelToken>,
 ) -> Result<DesignResult, DesignError> {
+    let budget = Budget {
+        cancel: cancel.cloned(),
+        deadline: None,
+    };
+    solve_budgeted(problem, nominal, lambda, settings, on_iteration, &budget)
+}
+
+/// [`solve_cancellable`] under a [`Budget`]: it is checked before every subproblem, and each
+/// subproblem's conic solve gets the time left as Clarabel's `time_limit` (and the token). When
+/// it stops the run, the best feasible iterate so far (at least `K*`, always feasible) is
+/// returned with [`Status::TimeLimit`] or [`Status::Cancelled`], its metrics recomputed.
+pub fn solve_budgeted(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    settings: &CcpSettings,
+    on_iteration: &mut dyn FnMut(&IterationRecord),
+    budget: &Budget,
+) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
     check_positive("epsilon", settings.epsilon)?;
     check_positive("delta", settings.delta)?;
@@ -733,17 +754,17 @@ pub fn solve_cancellable(
     let mut inaccurate_noted = false;
     let mut retried = 0usize;
     for j in 1..=settings.max_iterations {
-        if crate::cancel::is_cancelled(cancel) {
-            status = Status::Cancelled;
+        if let Some(why) = budget.interrupted() {
+            status = why.into();
             break;
         }
         let (sub, ev, ip) =
-            match solve_subproblem(&ctx, settings, &lin, &mut notes, &mut retried, j, cancel) {
+            match solve_subproblem(&ctx, settings, &lin, &mut notes, &mut retried, j, budget) {
                 Ok(x) => x,
                 Err((msg, ip)) => {
                     ip_total += ip;
-                    if crate::cancel::is_cancelled(cancel) {
-                        status = Status::Cancelled;
+                    if let Some(why) = budget.interrupted() {
+                        status = why.into();
                         break;
                     }
                     if j == 1 {
@@ -851,6 +872,12 @@ pub fn solve_cancellable(
     if status == Status::Cancelled {
         notes.push(format!(
             "cancelled after {ccp_iterations} CCP iterations; returning the best feasible iterate"
+        ));
+    }
+    if status == Status::TimeLimit {
+        notes.push(format!(
+            "time limit reached after {ccp_iterations} CCP iterations; returning the best \
+             feasible iterate (K* when no subproblem finished)"
         ));
     }
     if retried > MAX_RETRY_NOTES {

@@ -11,7 +11,8 @@
 //! is recomputed from `K` by Lyapunov solves, not read off the SDP variables.
 
 use super::{
-    CancelToken, DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive,
+    Budget, CancelToken, DesignError, DesignResult, Interrupt, Method, Objective, SolverInfo,
+    Status, check_positive,
 };
 use crate::Mat;
 use crate::linalg;
@@ -102,6 +103,25 @@ pub fn solve_cancellable(
     settings: &SdpDesignSettings,
     cancel: Option<&CancelToken>,
 ) -> Result<DesignResult, DesignError> {
+    let budget = Budget {
+        cancel: cancel.cloned(),
+        deadline: None,
+    };
+    solve_budgeted(problem, nominal, lambda, settings, &budget)
+}
+
+/// [`solve_cancellable`] under a [`Budget`]: cancellation as there; at the deadline Clarabel
+/// stops (its own `time_limit`, set to the time left) and the result has status
+/// [`Status::TimeLimit`] with Clarabel's last iterate `K = X S^-1` when it is a verified
+/// feasible gain (stabilizing, evidence within limits, excess `<= lambda`), else `K*`
+/// (always feasible), as the notes say.
+pub fn solve_budgeted(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    settings: &SdpDesignSettings,
+    budget: &Budget,
+) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
     let start = Instant::now();
     let (a, b, c, v) = (&problem.a, &problem.b, &problem.c, &problem.v);
@@ -118,12 +138,19 @@ pub fn solve_cancellable(
         Ok((model, x, s))
     };
     let mut notes = Vec::new();
-    let sol = solve_gain(&settings.sdp, cancel, build, &mut notes)?;
+    let feasible = |k: &Mat| feasible_gain(problem, nominal, lambda, k);
+    let sol = solve_gain(
+        &settings.sdp,
+        budget,
+        build,
+        (&nominal.k, feasible),
+        &mut notes,
+    )?;
     let (k, total_iterations) = (sol.k.clone(), sol.iterations);
     let met = metrics::evaluate(problem, nominal, &k, settings.epsilon)?;
     let slack = lambda - met.lq_excess;
-    let mut status = Status::Converged;
-    if slack < -settings.slack_tolerance * (nominal.cost + lambda) {
+    let mut status = sol.stopped.map_or(Status::Converged, Status::from);
+    if status == Status::Converged && slack < -settings.slack_tolerance * (nominal.cost + lambda) {
         status = Status::NotCertified;
         notes.push(format!(
             "K = X S^-1 violates the performance constraint: slack {slack:.3e}"
@@ -138,8 +165,8 @@ pub fn solve_cancellable(
         dual_multiplier: None,
         solver: SolverInfo {
             iterations: total_iterations,
-            primal_residual: Some(sol.primal_residual),
-            dual_residual: Some(sol.dual_residual),
+            primal_residual: Some(sol.primal_residual).filter(|v| v.is_finite()),
+            dual_residual: Some(sol.dual_residual).filter(|v| v.is_finite()),
             solve_seconds: start.elapsed().as_secs_f64(),
             riccati_solves: None,
         },
@@ -149,14 +176,27 @@ pub fn solve_cancellable(
     })
 }
 
+/// Whether `k` is a verified feasible gain of Problem 1: its metrics recomputed by Lyapunov (or
+/// Stein) solves exist (`A + BK` stable), their evidence is within [`crate::verdict`]'s limits,
+/// and `tr((P - P*) V) <= lambda`.
+pub(super) fn feasible_gain(problem: &Problem, nominal: &Lqr, lambda: f64, k: &Mat) -> bool {
+    metrics::evaluate(problem, nominal, k, None)
+        .is_ok_and(|m| m.lq_excess <= lambda && m.evidence.check().is_empty())
+}
+
 /// Solve the SDP that `build` makes (Theorem 3's (20), or its discrete twin) and return
 /// `K = X S^-1` with the interior-point iterations. Tight tolerances first; on a non-optimal
 /// status retry with Clarabel's default tolerances and then with stronger static
 /// regularisation (the attempts are reported in `notes`).
+///
+/// `budget`: cancellation is [`DesignError::Cancelled`]; Clarabel's time limit is the time
+/// left, and when the deadline stops the attempts the gain is Clarabel's last iterate if
+/// `feasible` accepts it, else `fallback` (`K*`), with [`GainSdp::stopped`] set and a note.
 pub(super) fn solve_gain(
     sdp: &SdpSettings,
-    cancel: Option<&CancelToken>,
+    budget: &Budget,
     build: impl Fn() -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError>,
+    (fallback, feasible): (&Mat, impl Fn(&Mat) -> bool),
     notes: &mut Vec<String>,
 ) -> Result<GainSdp, DesignError> {
     let loose = SdpSettings {
@@ -178,11 +218,54 @@ pub(super) fn solve_gain(
     let mut total_iterations = 0usize;
     for (i, st) in attempts.iter().enumerate() {
         let (model, x, s) = build()?;
-        let sol = model.solve_cancellable(st, cancel)?;
-        if crate::cancel::is_cancelled(cancel) {
-            return Err(DesignError::Cancelled);
+        // A deadline that passed while the program was built: Clarabel is not started (its
+        // setup alone can take long on a large program).
+        match budget.interrupted() {
+            Some(Interrupt::Cancelled) => return Err(DesignError::Cancelled),
+            Some(Interrupt::TimeLimit) => {
+                let what = "returning K* (the deadline passed before Clarabel started)";
+                super::stopped_status(Interrupt::TimeLimit, notes, what);
+                return Ok(GainSdp {
+                    k: fallback.clone(),
+                    iterations: total_iterations,
+                    primal_residual: f64::NAN,
+                    dual_residual: f64::NAN,
+                    stopped: Some(Interrupt::TimeLimit),
+                });
+            }
+            None => {}
         }
+        let sol = model.solve_cancellable(&budget.sdp_settings(st), budget.token())?;
         total_iterations += sol.iterations as usize;
+        match budget.interrupted() {
+            Some(Interrupt::Cancelled) => return Err(DesignError::Cancelled),
+            Some(Interrupt::TimeLimit) if !sol.status.is_solved() => {
+                let iterate = linalg::psd::spd_inverse(&sol.matrix(&s))
+                    .map(|si| sol.matrix(&x) * si)
+                    .filter(|k| linalg::dense::is_finite(k) && feasible(k));
+                let what = match iterate {
+                    Some(_) => format!(
+                        "returning Clarabel's last iterate K = X S^-1 (status {} after {} \
+                         interior-point iterations; verified stabilizing and within lambda)",
+                        sol.status, sol.iterations
+                    ),
+                    None => format!(
+                        "Clarabel's last iterate (status {} after {} interior-point \
+                         iterations) is not a verified feasible gain; returning K*",
+                        sol.status, sol.iterations
+                    ),
+                };
+                super::stopped_status(Interrupt::TimeLimit, notes, &what);
+                return Ok(GainSdp {
+                    k: iterate.unwrap_or_else(|| fallback.clone()),
+                    iterations: total_iterations,
+                    primal_residual: sol.primal_residual,
+                    dual_residual: sol.dual_residual,
+                    stopped: Some(Interrupt::TimeLimit),
+                });
+            }
+            _ => {}
+        }
         match sol.require_optimal() {
             Ok(sol) => {
                 if i > 0 {
@@ -216,6 +299,7 @@ pub(super) fn solve_gain(
         iterations: total_iterations,
         primal_residual: sol.primal_residual,
         dual_residual: sol.dual_residual,
+        stopped: None,
     })
 }
 
@@ -229,4 +313,7 @@ pub(super) struct GainSdp {
     pub primal_residual: f64,
     /// The accepted solve's dual residual.
     pub dual_residual: f64,
+    /// Set when the deadline stopped the solve (then `k` is Clarabel's verified last iterate
+    /// or `K*`, as the notes say).
+    pub stopped: Option<Interrupt>,
 }

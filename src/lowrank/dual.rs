@@ -220,6 +220,10 @@ pub struct LowRankDualSettings {
     pub radi: RadiSettings,
     /// The Lyapunov solver's settings.
     pub adi: AdiSettings,
+    /// Deadline and cancellation, checked before every CARE solve; when they stop the search the
+    /// feasible end of the bracket (or `K*`) is returned with [`Status::TimeLimit`] or
+    /// [`Status::Cancelled`].
+    pub budget: crate::cancel::Budget,
 }
 
 impl Default for LowRankDualSettings {
@@ -230,6 +234,7 @@ impl Default for LowRankDualSettings {
             range: 1e12,
             radi: RadiSettings::default(),
             adi: AdiSettings::default(),
+            budget: crate::cancel::Budget::default(),
         }
     }
 }
@@ -487,6 +492,25 @@ pub fn solve(
     }
     let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
+    // When the budget stops the search: the feasible end of the bracket, else K* (excess 0).
+    let stop = |search: &mut Search<'_>,
+                why: crate::cancel::Interrupt,
+                feasible: Option<Point>,
+                its: usize,
+                mut notes: Vec<String>|
+     -> Result<LowRankDesign, LowRankError> {
+        let status = crate::design::root::stopped_status(why, feasible.is_some(), &mut notes);
+        let solves = search.solves;
+        match feasible {
+            Some(p) => finish_point(search, lambda, p, status, (solves, its, start), notes),
+            None => {
+                let k = search.nominal.k().clone();
+                let mut d = finish(search, lambda, k, None, status, (solves, start), notes)?;
+                certify(&mut d, lambda);
+                Ok(d)
+            }
+        }
+    };
 
     // Bracket: f decreasing in s; need f(a) >= 0 >= f(b).
     let s0 = scale.ln();
@@ -496,6 +520,9 @@ pub fn solve(
         (a, pa) = (s0, p0);
         let mut s = s0;
         loop {
+            if let Some(why) = settings.budget.interrupted() {
+                return stop(&mut search, why, None, 0, notes);
+            }
             s += 2.0;
             if s > s_hi {
                 return Err(LowRankError::Failed(format!(
@@ -514,6 +541,9 @@ pub fn solve(
         (b, pb) = (s0, p0);
         let mut s = s0;
         loop {
+            if let Some(why) = settings.budget.interrupted() {
+                return stop(&mut search, why, Some(pb), 0, notes);
+            }
             s -= 2.0;
             let p = if s < s_lo { None } else { search.eval(s).ok() };
             match p {
@@ -546,14 +576,17 @@ pub fn solve(
     }
 
     // Brent's method on [a, b] (f(a) >= 0 >= f(b)), as the dense search.
-    let (_, pb, iterations, converged) = crate::design::root::brent(
+    let (_, pb, iterations, converged, why) = crate::design::root::brent(
         (a, pa),
         (b, pb),
         &f,
         settings.tolerance,
-        settings.max_iterations,
+        (settings.max_iterations, &settings.budget),
         &mut |s| search.eval(s),
     )?;
+    if let Some(why) = why {
+        return stop(&mut search, why, Some(pb), iterations, notes);
+    }
     let status =
         crate::design::root::search_status(converged, iterations, pb.excess, lambda, &mut notes);
     let solves = search.solves;

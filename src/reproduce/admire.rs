@@ -4,12 +4,10 @@
 //! ([`crate::paper::TABLE_I`]), with the qualitative findings checked ([`super::findings`]).
 
 use super::findings::{self, Finding};
-use super::{StageRecord, design_note, gradient_settings};
+use super::{StageRecord, design_note, gradient_settings, hooks};
 use crate::design::gradient;
 use crate::design::trace_inverse_ccp::Split;
-use crate::design::{
-    self, DesignError, DesignResult, DesignSpec, Hooks, Method, Objective, Status,
-};
+use crate::design::{self, DesignError, DesignResult, DesignSpec, Method, Objective, Status};
 use crate::lqr::Lqr;
 use crate::metrics::{self, GainMetrics};
 use crate::model::Problem;
@@ -91,7 +89,13 @@ fn table_row(gain: &str, m: &GainMetrics, status: Option<Status>) -> TableRow {
 /// Run the stage on ADMIRE `problem` with its nominal design `nominal`. The paper's `lambda`,
 /// `epsilon` and `delta` come from the problem file's `[design]` table, else from
 /// [`crate::paper`].
-pub fn stage(problem: &Problem, nominal: &Lqr) -> (Option<AdmireResults>, StageRecord) {
+///
+/// `deadline`: the run's ([`super::ReproduceSpec::time_limit`]).
+pub fn stage(
+    problem: &Problem,
+    nominal: &Lqr,
+    deadline: Option<Instant>,
+) -> (Option<AdmireResults>, StageRecord) {
     let start = Instant::now();
     let d = &problem.design;
     let lambda = d.lambda.unwrap_or(paper::ADMIRE_LAMBDA);
@@ -126,13 +130,16 @@ pub fn stage(problem: &Problem, nominal: &Lqr) -> (Option<AdmireResults>, StageR
         method: Some(Method::Gradient),
         ..base
     };
-    let solve = |spec: &DesignSpec| design::solve_with(problem, nominal, spec, Hooks::default());
+    let solve = |spec: &DesignSpec| design::solve_with(problem, nominal, spec, hooks(deadline));
     let (a2, (a1, grad)) = rayon::join(
         || solve(&ccp_spec),
         || {
             rayon::join(
                 || solve(&sdp_spec),
-                || gradient::solve(problem, nominal, lambda, &gradient_settings(&grad_spec)),
+                || {
+                    let settings = gradient_settings(&grad_spec, deadline);
+                    gradient::solve(problem, nominal, lambda, &settings)
+                },
             )
         },
     );

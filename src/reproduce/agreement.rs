@@ -2,8 +2,8 @@
 //! (Algorithm 1) and the scalar dual search must reach the same optimum; this stage solves both
 //! on both examples at several `lambda` and compares `tr(W V)` and `K`.
 
-use super::StageRecord;
-use crate::design::{self, DesignSpec, Hooks, Method, Objective, Status};
+use super::{StageRecord, hooks};
+use crate::design::{self, DesignSpec, Method, Objective, Status};
 use crate::lqr::Lqr;
 use crate::model::Problem;
 use crate::report::format::sig;
@@ -56,7 +56,12 @@ fn opt_status(s: Option<Status>) -> &'static str {
     s.map_or("failed", Status::name)
 }
 
-fn compare(problem: &Problem, nominal: &Lqr, lambda: f64) -> AgreementRow {
+fn compare(
+    problem: &Problem,
+    nominal: &Lqr,
+    lambda: f64,
+    deadline: Option<Instant>,
+) -> AgreementRow {
     let spec = |method| DesignSpec {
         objective: Objective::Trace,
         method: Some(method),
@@ -65,7 +70,7 @@ fn compare(problem: &Problem, nominal: &Lqr, lambda: f64) -> AgreementRow {
     };
     let solve = |method| {
         let t = Instant::now();
-        let r = design::solve_with(problem, nominal, &spec(method), Hooks::default());
+        let r = design::solve_with(problem, nominal, &spec(method), hooks(deadline));
         (r, t.elapsed().as_secs_f64())
     };
     let (dual, dual_seconds) = solve(Method::Dual);
@@ -101,11 +106,14 @@ fn compare(problem: &Problem, nominal: &Lqr, lambda: f64) -> AgreementRow {
 }
 
 /// Run the stage on `cases` (problem, its nominal design, `lambda`), in parallel.
-pub fn stage(cases: &[(&Problem, &Lqr, f64)]) -> (Vec<AgreementRow>, StageRecord) {
+pub fn stage(
+    cases: &[(&Problem, &Lqr, f64)],
+    deadline: Option<Instant>,
+) -> (Vec<AgreementRow>, StageRecord) {
     let start = Instant::now();
     let rows: Vec<AgreementRow> = cases
         .par_iter()
-        .map(|&(problem, nominal, lambda)| compare(problem, nominal, lambda))
+        .map(|&(problem, nominal, lambda)| compare(problem, nominal, lambda, deadline))
         .collect();
     let failed = rows.iter().any(|r| !r.errors.is_empty());
     let notes: Vec<String> = rows

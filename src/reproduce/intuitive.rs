@@ -4,11 +4,11 @@
 //! brute-force optimum.
 
 use super::findings::{self, Finding};
-use super::{StageRecord, design_note};
+use super::{StageRecord, design_note, hooks};
 use crate::Mat;
 use crate::design::gradient;
 use crate::design::trace_inverse_ccp::Split;
-use crate::design::{self, DesignResult, DesignSpec, Hooks, Method, Objective};
+use crate::design::{self, DesignResult, DesignSpec, Method, Objective};
 use crate::linalg;
 use crate::lqr::Lqr;
 use crate::metrics::{self, GainMetrics};
@@ -150,15 +150,22 @@ fn gradient_job<'a>(
     nominal: &'a Lqr,
     spec: &DesignSpec,
     lambda: f64,
+    deadline: Option<Instant>,
 ) -> Runner<'a> {
-    let settings = super::gradient_settings(spec);
+    let settings = super::gradient_settings(spec, deadline);
     Box::new(move || {
         gradient::solve(problem, nominal, lambda, &settings).map_err(|e| e.to_string())
     })
 }
 
 /// Run the stage on the intuitive example `problem` with its nominal design `nominal`.
-pub fn stage(problem: &Problem, nominal: &Lqr) -> (Option<IntuitiveResults>, StageRecord) {
+///
+/// `deadline`: the run's ([`super::ReproduceSpec::time_limit`]).
+pub fn stage(
+    problem: &Problem,
+    nominal: &Lqr,
+    deadline: Option<Instant>,
+) -> (Option<IntuitiveResults>, StageRecord) {
     let start = Instant::now();
     let base = DesignSpec {
         objective: Objective::TraceInverse,
@@ -185,13 +192,13 @@ pub fn stage(problem: &Problem, nominal: &Lqr) -> (Option<IntuitiveResults>, Sta
     let scaled_01 = ccp(0.1, Split::Scaled);
     let paper_01 = ccp(0.1, Split::Paper);
     let solve = |spec: &DesignSpec| {
-        design::solve_with(problem, nominal, spec, Hooks::default()).map_err(|e| e.to_string())
+        design::solve_with(problem, nominal, spec, hooks(deadline)).map_err(|e| e.to_string())
     };
     let grad_spec = DesignSpec {
         method: Some(Method::Gradient),
         ..base.clone()
     };
-    let grad = |lambda: f64| gradient_job(problem, nominal, &grad_spec, lambda);
+    let grad = |lambda: f64| gradient_job(problem, nominal, &grad_spec, lambda, deadline);
     let jobs: Vec<Job> = vec![
         Job {
             label: CCP_001.into(),

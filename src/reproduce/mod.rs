@@ -36,7 +36,7 @@ pub use findings::Finding;
 pub use intuitive::{IntuitiveResults, LabelledDesign, MatrixComparison, TComparison};
 
 use crate::design::gradient::GradientSettings;
-use crate::design::{DesignResult, DesignSpec};
+use crate::design::{DesignResult, DesignSpec, Hooks};
 use crate::lqr::{self, Lqr};
 use crate::model::Problem;
 use crate::report::plot::Figure;
@@ -82,6 +82,11 @@ pub struct ReproduceSpec {
     /// Fewer sweep points and Problem 1 comparisons (for tests); the paper's designs are the
     /// same.
     pub quick: bool,
+    /// One wall-clock limit for every design of the run, from the start of [`run`]
+    /// ([`crate::design::Hooks::deadline`]): a design running at the deadline returns its best
+    /// feasible result and the ones not started by then return `K*`, all with status
+    /// `time_limit` (so their stages are not certified). Default: none.
+    pub time_limit: Option<std::time::Duration>,
 }
 
 /// How a stage ended.
@@ -194,10 +199,24 @@ pub fn ccp_iterations(r: &DesignResult) -> usize {
 /// has no switch for it, so the stages call the method with these settings instead of
 /// [`crate::design::solve_with`] (each history record costs a Lyapunov solve and two
 /// eigendecompositions; the iterates are the same either way, and `results.json` stays small).
-fn gradient_settings(spec: &DesignSpec) -> GradientSettings {
+///
+/// `deadline` is the run's ([`ReproduceSpec::time_limit`]), handed over as the time left.
+fn gradient_settings(spec: &DesignSpec, deadline: Option<Instant>) -> GradientSettings {
     GradientSettings {
         record_history: false,
+        time_limit: deadline.map(|d| {
+            d.saturating_duration_since(Instant::now())
+                .max(std::time::Duration::from_nanos(1))
+        }),
         ..spec.gradient_settings()
+    }
+}
+
+/// The hooks of a design of this run: its `deadline`.
+fn hooks(deadline: Option<Instant>) -> Hooks<'static> {
+    Hooks {
+        deadline,
+        ..Hooks::default()
     }
 }
 
@@ -223,6 +242,7 @@ pub fn run(
     on_stage: &(dyn Fn(&StageRecord) + Sync),
 ) -> Result<Results, ReproduceError> {
     let start = Instant::now();
+    let deadline = spec.time_limit.and_then(|d| start.checked_add(d));
     let (ip, il) = load(INTUITIVE_TOML, "examples/intuitive.toml")?;
     let (ap, al) = load(ADMIRE_TOML, "examples/admire.toml")?;
     let agreement_cases: Vec<(&Problem, &Lqr, f64)> = if spec.quick {
@@ -244,17 +264,17 @@ pub fn run(
     let ((intuitive, (sweep_out, agreement)), (admire, fig4)) = rayon::join(
         || {
             rayon::join(
-                || reported(on_stage, intuitive::stage(&ip, &il)),
+                || reported(on_stage, intuitive::stage(&ip, &il, deadline)),
                 || {
                     rayon::join(
-                        || reported(on_stage, sweep::stage(&ip, &il, spec.quick)),
-                        || reported(on_stage, agreement::stage(&agreement_cases)),
+                        || reported(on_stage, sweep::stage(&ip, &il, spec.quick, deadline)),
+                        || reported(on_stage, agreement::stage(&agreement_cases, deadline)),
                     )
                 },
             )
         },
         || {
-            let a = reported(on_stage, admire::stage(&ap, &al));
+            let a = reported(on_stage, admire::stage(&ap, &al, deadline));
             let f = reported(on_stage, figure4::stage(&ap, &al, a.0.as_ref()));
             (a, f)
         },

@@ -41,7 +41,14 @@ pub struct SweepOut {
 }
 
 /// Run the stage on the intuitive example `problem` with its nominal design `nominal`.
-pub fn stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOut>, StageRecord) {
+///
+/// `deadline`: the run's ([`super::ReproduceSpec::time_limit`]), the sweeps' time limit.
+pub fn stage(
+    problem: &Problem,
+    nominal: &Lqr,
+    quick: bool,
+    deadline: Option<Instant>,
+) -> (Option<SweepOut>, StageRecord) {
     let start = Instant::now();
     let base = DesignSpec::for_problem(problem);
     let fail = |msg: String| (None, StageRecord::new(NAME, start, false, true, vec![msg]));
@@ -57,6 +64,7 @@ pub fn stage(problem: &Problem, nominal: &Lqr, quick: bool) -> (Option<SweepOut>
     let lambdas = sweep::lambda_grid(LAMBDA_MIN, LAMBDA_MAX, points, true);
     let design = DesignSpec {
         split: Split::Scaled,
+        time_limit: deadline.map(|d| d.saturating_duration_since(Instant::now())),
         ..base
     };
     let main = SweepSpec::new(lambdas.clone(), design.clone());
