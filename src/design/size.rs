@@ -19,7 +19,7 @@
 //! **Measured constants** (the release binary on the 2-core development machine, examples
 //! `examples/random/rand_n{10,20,40}.toml`, `m = n/2`, `--method sdp --lambda 0.1 --relative`,
 //! 17 Dec 2026 at load ~10): 13, 16 and 14 interior-point iterations of 39 ms, 0.25 s and 7.3 s
-//! (`N` = 311, 1406, 5511), peak memory 10 MB, 33 MB and 302 MB (`8 N^2` = 0.8, 16 and 243 MB).
+//! (`N` = 366, 1406, 5511), peak memory 10 MB, 33 MB and 302 MB (`8 N^2` = 1.1, 16 and 243 MB).
 //! The criterion bench `benches/problem1.rs` on a less loaded machine (README, Performance)
 //! took 8.5 s at n = 40, about 0.6 s per iteration: [`SECONDS_PER_CUBED_KKT`] is that
 //! `0.6 / 5511^3`, so the estimate is what an idle machine needs (a loaded one takes up to ten
@@ -161,11 +161,25 @@ mod tests {
 
     #[test]
     fn the_kkt_dimension_of_the_measured_sdp_runs() {
-        // The module docs' N = 311, 1406, 5511 at n = 10, 20, 40, m = n/2.
-        for (n, kkt) in [(10usize, 311usize), (20, 1406), (40, 5511)] {
-            let (m, vars) = (n / 2, (n / 2) * n + tri(n) + tri(n / 2));
-            let rows = tri(n) + 1 + tri(m + n) + tri(m) + tri(n);
-            assert_eq!(vars + rows, kkt, "n = {n}");
+        // The module docs' N = 366, 1406, 5511 on rand_n10, rand_n20, rand_n40 (m = n/2).
+        for (n, kkt) in [(10usize, 366usize), (20, 1406), (40, 5511)] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join(format!("examples/random/rand_n{n}.toml"));
+            let p = Problem::load(&path).unwrap();
+            let spec = DesignSpec {
+                method: Some(Method::Sdp),
+                ..DesignSpec::default()
+            };
+            let e = estimate(&p, &spec).unwrap();
+            assert_eq!(e.kkt_dimension, kkt, "n = {n}");
+            assert_eq!(e.variables, n * n / 2 + tri(n) + tri(n / 2));
+            // The measured run took ~0.6 s per iteration at n = 40 on a quiet machine.
+            let per_iteration = e.seconds / ESTIMATED_IPM_ITERATIONS;
+            assert!(
+                n != 40 || (0.5..0.7).contains(&per_iteration),
+                "{per_iteration}"
+            );
+            assert!(!e.too_large());
         }
     }
 }
