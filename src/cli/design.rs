@@ -81,15 +81,30 @@ pub fn design_error(e: DesignError) -> CliError {
 
 /// Human-readable summary of a design result.
 pub fn result_text(r: &DesignResult) -> String {
-    let mut out = metrics_text(&r.metrics);
+    design_text(r, metrics_text(&r.metrics), false)
+}
+
+/// Human-readable summary of a low-rank design (the tables of [`result_text`]; the dense
+/// matrices are not formed).
+pub fn low_rank_text(r: &LowRankResult) -> String {
+    design_text(r, super::lqr::low_rank_metrics_text(&r.metrics), true)
+}
+
+/// The metrics' text, then the design's table (with a `method` row when `method` is set) and
+/// its notes.
+fn design_text<M>(r: &DesignResult<M>, metrics: String, method: bool) -> String {
+    let mut out = metrics;
     out.push_str("Design:\n");
     let mut rows = vec![
         ("lambda", table::num(r.lambda)),
         ("constraint slack", format!("{:.3e}", r.constraint_slack)),
         ("status", format!("{:?}", r.status)),
-        ("iterations", r.solver.iterations.to_string()),
-        ("seconds", format!("{:.3}", r.solver.solve_seconds)),
     ];
+    if method {
+        rows.push(("method", r.method.to_string()));
+    }
+    rows.push(("iterations", r.solver.iterations.to_string()));
+    rows.push(("seconds", format!("{:.3}", r.solver.solve_seconds)));
     if let Some(nu) = r.dual_multiplier {
         rows.push(("dual multiplier nu*", table::num(nu)));
     }
@@ -101,32 +116,6 @@ pub fn result_text(r: &DesignResult) -> String {
     }
     if let Some(v) = r.solver.dual_residual {
         rows.push(("dual residual", format!("{v:.2e}")));
-    }
-    out.push_str(&table::key_values(&rows));
-    for n in &r.notes {
-        out.push_str(&format!("note: {n}\n"));
-    }
-    out
-}
-
-/// Human-readable summary of a low-rank design (the tables of [`result_text`]; the dense
-/// matrices are not formed).
-pub fn low_rank_text(r: &LowRankResult) -> String {
-    let mut out = super::lqr::low_rank_metrics_text(&r.metrics);
-    out.push_str("Design:\n");
-    let mut rows = vec![
-        ("lambda", table::num(r.lambda)),
-        ("constraint slack", format!("{:.3e}", r.constraint_slack)),
-        ("status", format!("{:?}", r.status)),
-        ("method", r.method.to_string()),
-        ("iterations", r.solver.iterations.to_string()),
-        ("seconds", format!("{:.3}", r.solver.solve_seconds)),
-    ];
-    if let Some(nu) = r.dual_multiplier {
-        rows.push(("dual multiplier nu*", table::num(nu)));
-    }
-    if let Some(n) = r.solver.riccati_solves {
-        rows.push(("Riccati solves", n.to_string()));
     }
     out.push_str(&table::key_values(&rows));
     for n in &r.notes {

@@ -69,12 +69,7 @@ pub fn low_rank_metrics_text(m: &LowRankMetrics) -> String {
         "A + BK, P, W: not formed (sparse problem, n = {}; P and W are kept as low-rank factors)\n",
         m.n
     ));
-    out.push_str("Performance:\n");
-    out.push_str(&table::key_values(&[
-        ("J_s(K) = tr(PV)", table::num(m.lq_cost)),
-        ("J* = tr(P*V)", table::num(m.lq_cost_optimal)),
-        ("excess tr((P-P*)V)", table::num(m.lq_excess)),
-    ]));
+    out.push_str(&performance_text(m.lq_cost, m.lq_cost_optimal, m.lq_excess));
     out.push_str("Adversary's observability:\n");
     let eig: Vec<String> = m
         .gramian_eigenvalues
@@ -156,12 +151,7 @@ pub fn metrics_text(m: &GainMetrics) -> String {
     out.push_str(&table::titled_matrix("K", &m.k));
     out.push_str(&table::titled_matrix("A + BK", &m.closed_loop));
     out.push_str(&table::titled_matrix("P", &m.p));
-    out.push_str("Performance:\n");
-    out.push_str(&table::key_values(&[
-        ("J_s(K) = tr(PV)", table::num(m.lq_cost)),
-        ("J* = tr(P*V)", table::num(m.lq_cost_optimal)),
-        ("excess tr((P-P*)V)", table::num(m.lq_excess)),
-    ]));
+    out.push_str(&performance_text(m.lq_cost, m.lq_cost_optimal, m.lq_excess));
     out.push_str("Adversary's observability:\n");
     let opt = |v: Option<f64>| v.map_or("inf (W singular)".to_string(), table::num);
     let mut rows = vec![
@@ -281,4 +271,15 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     } else {
         Outcome::NotCertified
     })
+}
+
+/// The `Performance:` table: `J_s(K)`, `J*` and the excess.
+fn performance_text(lq_cost: f64, lq_cost_optimal: f64, lq_excess: f64) -> String {
+    let mut out = "Performance:\n".to_string();
+    out.push_str(&table::key_values(&[
+        ("J_s(K) = tr(PV)", table::num(lq_cost)),
+        ("J* = tr(P*V)", table::num(lq_cost_optimal)),
+        ("excess tr((P-P*)V)", table::num(lq_excess)),
+    ]));
+    out
 }
