@@ -105,6 +105,13 @@ pub fn as_faer(m: &Mat) -> faer::MatRef<'_, f64> {
     faer::MatRef::from_column_major_slice(m.as_slice(), m.nrows(), m.ncols())
 }
 
+/// Zero-copy mutable `faer` view of a matrix.
+#[cfg(test)]
+pub(crate) fn as_faer_mut(m: &mut Mat) -> faer::MatMut<'_, f64> {
+    let (r, c) = (m.nrows(), m.ncols());
+    faer::MatMut::from_column_major_slice_mut(m.as_mut_slice(), r, c)
+}
+
 /// Copy a `faer` matrix (any strides) into a [`Mat`].
 pub fn from_faer(m: faer::MatRef<'_, f64>) -> Mat {
     Mat::from_fn(m.nrows(), m.ncols(), |i, j| m[(i, j)])

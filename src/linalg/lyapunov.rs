@@ -4,21 +4,22 @@
 //! Written by hand: neither `nalgebra` nor `faer` ships a Lyapunov/Sylvester solver.
 //!
 //! - **Bartels–Stewart** (the reference method, backward stable, any `A` without eigenvalue pairs
-//!   `l_i + l_j = 0`): the real Schur form `A = U T U'` comes from `nalgebra`; the
+//!   `l_i + l_j = 0`): the real Schur form `A = U T U'` ([`super::schur::real_schur`]: nalgebra's
+//!   Francis QR below n = 64, faer's blocked Hessenberg reduction and multishift QR above); the
 //!   quasi-triangular equation `T Y + Y T' + U'QU = 0` is solved column block by column block
 //!   (1x1 and 2x2 diagonal blocks, each a Kronecker system of order at most 4, solved on the
-//!   stack), and `X = U Y U'`. `nalgebra`'s Schur decomposition is unblocked: 0.3 s at n = 500,
-//!   2.5 s at n = 1000.
-//! - **Sign function** (Roberts 1971; used when `A` is Hurwitz and n >= [`SIGN_MIN_N`]): the
-//!   Newton iteration `A_{k+1} = (c A_k + A_k^-1 / c) / 2`,
-//!   `Q_{k+1} = (c Q_k + A_k^-1 Q_k A_k^-T / c) / 2` (determinant scaling
-//!   `c = |det A_k|^(-1/n)`) converges quadratically to `A_inf = -I`, `Q_inf = 2X`. It is all LU
-//!   inverses and products, which `faer` runs blocked and in parallel: 2-3x faster than
-//!   Bartels–Stewart at n = 500, and it avoids the 2.5 s Schur decomposition at n = 1000 (about
-//!   1.2 CPU-seconds there). It is not backward stable for far-from-normal `A`, so
-//!   every result is residual-checked, refined by defect correction with the same stored
-//!   iterates, and recomputed by Bartels–Stewart if the residual stays above
-//!   [`SIGN_ACCEPT_RESIDUAL`].
+//!   stack) below [`RECSY_MIN_N`], by the recursive blocked solver of [`super::recsy`] (level 3,
+//!   faer products) above; and `X = U Y U'`.
+//! - **Sign function** (Roberts 1971; used when `A` is Hurwitz and
+//!   [`SIGN_MIN_N`] `<= n <` [`SIGN_MAX_N`]): the Newton iteration
+//!   `A_{k+1} = (c A_k + A_k^-1 / c) / 2`, `Q_{k+1} = (c Q_k + A_k^-1 Q_k A_k^-T / c) / 2`
+//!   (determinant scaling `c = |det A_k|^(-1/n)`) converges quadratically to `A_inf = -I`,
+//!   `Q_inf = 2X`. It is all LU inverses and products, which `faer` runs blocked and in parallel:
+//!   faster than Bartels–Stewart in that range, but each right-hand side costs a product pair per
+//!   iterate, so from [`SIGN_MAX_N`] on the blocked Schur form wins. It is not backward stable
+//!   for far-from-normal `A`, so every result is residual-checked, refined by defect correction
+//!   with the same stored iterates, and recomputed by Bartels–Stewart if the residual stays
+//!   above [`SIGN_ACCEPT_RESIDUAL`].
 //!
 //! [`LyapunovSolver`] keeps the factorisation of `A` (the Schur form, or the sign iterates
 //! `(c_k, A_k^-1)`), so several right-hand sides with the same `A` (a closed loop's cost and
@@ -36,11 +37,21 @@ use std::sync::{Arc, OnceLock};
 /// below it the Schur decomposition is cheap and Bartels–Stewart, backward stable for any `A`,
 /// is the safer choice).
 pub const SIGN_MIN_N: usize = 160;
+/// Order from which Bartels–Stewart, with faer's blocked Schur form and the recursive blocked
+/// triangular solver ([`RECSY_MIN_N`]), is again the first choice for Hurwitz `A` (measured
+/// twice at load 6-9 on the 2-core machine, so roughly: n = 500, sign function 0.13-0.21 s +
+/// 0.07-0.2 s per right-hand side against Schur 0.25 s + 0.03-0.1 s; n = 1000, sign 1.2 s +
+/// 1.15 s per right-hand side against Schur 1.5 s + 0.45-0.7 s). The sign function serves
+/// `SIGN_MIN_N <= n < SIGN_MAX_N`.
+pub const SIGN_MAX_N: usize = 700;
 /// A sign-function solution whose relative residual exceeds this after refinement is recomputed
 /// by Bartels–Stewart.
 pub const SIGN_ACCEPT_RESIDUAL: f64 = 1e-12;
 /// Sign-function results are refined (defect correction) while their residual exceeds this.
 const SIGN_REFINE_ABOVE: f64 = 1e-14;
+/// Order from which the triangular stage of Bartels–Stewart is the recursive blocked solver of
+/// [`super::recsy`] (level 3) instead of the column-block kernel (level 2).
+pub const RECSY_MIN_N: usize = 128;
 /// Iteration cap of the sign function (it needs ~6-12 steps when it converges at all).
 const SIGN_MAX_ITERATIONS: usize = 60;
 
@@ -157,13 +168,13 @@ impl LyapunovSolver {
     /// Factorise `A` once for both `A X + X A' + Q = 0` and `A'X + XA + Q = 0`; returns
     /// `(forward, adjoint)`, equivalent to `(LyapunovSolver::new(a)?, LyapunovSolver::adjoint(a)?)`.
     ///
-    /// Below [`SIGN_MIN_N`] one real Schur form `A = U T U'` serves both: with `J` the reversal
-    /// permutation, `A' = (U J) (J T' J) (U J)'` and `J T' J` is again quasi-upper-triangular
-    /// (same 2x2 blocks, in reverse order), so the adjoint costs an `O(n^2)` copy instead of a
-    /// second Schur decomposition (the dominant cost of a solver below n ~ 150). At and above
-    /// [`SIGN_MIN_N`] one sign iteration serves both: the iterates of `A'` are the transposes of
+    /// Outside [`SIGN_MIN_N`]`..`[`SIGN_MAX_N`] one real Schur form `A = U T U'` serves both:
+    /// with `J` the reversal permutation, `A' = (U J) (J T' J) (U J)'` and `J T' J` is again
+    /// quasi-upper-triangular (same 2x2 blocks, in reverse order), so the adjoint costs an
+    /// `O(n^2)` copy instead of a second Schur decomposition (the dominant cost of a solver). In
+    /// that range one sign iteration serves both: the iterates of `A'` are the transposes of
     /// those of `A` (`(A_k')^-1 = (A_k^-1)'`), so the adjoint solver reads the same inverses
-    /// transposed; when `A` is not Hurwitz both fall back to Schur forms of their own.
+    /// transposed; when `A` is not Hurwitz both share one Schur form as above.
     pub fn pair(a: &Mat) -> Result<(Self, Self), LinalgError> {
         let n = a.nrows();
         check_square(a, n, "A (Lyapunov)")?;
@@ -183,13 +194,14 @@ impl LyapunovSolver {
             };
             (forward, adjoint)
         };
-        if n >= SIGN_MIN_N
+        if uses_sign(n)
             && let Some(sign) = sign_iterates(a).map(Arc::new)
         {
             return Ok(sign_pair(sign));
         }
-        // Below SIGN_MIN_N: the Schur form, or the sign function when nalgebra's Francis QR
-        // does not converge (it fails on Penzl's heat closed loops at n = 100) and A is Hurwitz.
+        // Outside the sign function's range: the Schur form, or the sign function when the QR
+        // iteration does not converge (nalgebra's fails on Penzl's heat closed loops at
+        // n = 100) and A is Hurwitz.
         let RealSchur { u, t } = match real_schur(a, "real Schur decomposition") {
             Ok(s) => s,
             Err(e) => {
@@ -215,7 +227,7 @@ impl LyapunovSolver {
     }
 
     fn from_owned(a: Mat) -> Result<Self, LinalgError> {
-        let sign = if a.nrows() >= SIGN_MIN_N {
+        let sign = if uses_sign(a.nrows()) {
             sign_iterates(&a).map(Arc::new)
         } else {
             None
@@ -292,35 +304,21 @@ impl LyapunovSolver {
 
     fn solve_schur(&self, q: &Mat, symmetric: bool) -> Result<Lyapunov, LinalgError> {
         let RealSchur { u, t } = self.schur()?;
-        // Below the sign-function size nalgebra's product is the faster one (measured 0.08 ms vs
-        // 0.14 ms at n = 100; `tr_mul` is 10x slower than an explicit transpose).
-        let mm = |a: &Mat, b: &Mat| {
-            if a.nrows() < SIGN_MIN_N {
-                a * b
-            } else {
-                super::dense::matmul(a, b)
-            }
-        };
-        let ut = u.transpose();
-        let f = mm(&mm(&ut, q), u);
-        let y = if symmetric {
-            solve_quasi_triangular_sym(t, &super::symmetrize(&f))?
+        let x = if t.nrows() >= RECSY_MIN_N {
+            solve_schur_blocked(u, t, q, symmetric)?
         } else {
-            solve_quasi_triangular(t, &f)?
-        };
-        let uy = mm(u, &y);
-        let x = if symmetric {
-            // Y is symmetric too: U Y U' = U (U Y)'.
-            super::symmetrize(&mm(u, &uy.transpose()))
-        } else {
-            mm(&uy, &ut)
+            solve_schur_small(u, t, q, symmetric)?
         };
         if !super::is_finite(&x) {
             return Err(LinalgError::LyapunovSingular);
         }
         let residual = if symmetric {
             // A X + X A' = (A X) + (A X)' for symmetric X: one product instead of two.
-            let ax = mm(&self.a, &x);
+            let ax = if x.nrows() < SIGN_MIN_N {
+                &self.a * &x
+            } else {
+                super::dense::matmul(&self.a, &x)
+            };
             let r = &ax + ax.transpose() + q;
             let scale = 2.0 * self.a.norm() * x.norm() + q.norm();
             if scale == 0.0 { 0.0 } else { r.norm() / scale }
@@ -488,6 +486,102 @@ fn sign_iterates(a: &Mat) -> Option<SignIterates> {
     None
 }
 
+/// `X = U Y U'` with `T Y + Y T' + U'QU = 0` by the column-block kernels (small `n`).
+fn solve_schur_small(u: &Mat, t: &Mat, q: &Mat, symmetric: bool) -> Result<Mat, LinalgError> {
+    // nalgebra's product is the faster one at this size (measured 0.08 ms vs 0.14 ms at
+    // n = 100; `tr_mul` is 10x slower than an explicit transpose).
+    let ut = u.transpose();
+    let f = &ut * q * u;
+    let y = if symmetric {
+        solve_quasi_triangular_sym(t, &super::symmetrize(&f))?
+    } else {
+        solve_quasi_triangular(t, &f)?
+    };
+    let uy = u * &y;
+    Ok(if symmetric {
+        // Y is symmetric too: U Y U' = U (U Y)'.
+        super::symmetrize(&(u * uy.transpose()))
+    } else {
+        uy * ut
+    })
+}
+
+/// `X = U Y U'` with `T Y + Y T' + U'QU = 0` by the recursive blocked solver of
+/// [`super::recsy`] and faer's parallel products (large `n`). For symmetric `Q` the outer
+/// products form only lower triangles (`3n^3` instead of `4n^3` flops each way).
+fn solve_schur_blocked(u: &Mat, t: &Mat, q: &Mat, symmetric: bool) -> Result<Mat, LinalgError> {
+    use faer::linalg::matmul::{matmul, triangular};
+    let n = t.nrows();
+    let par = super::dense::par_for(n);
+    let (uf, qf, tf) = (as_faer(u), as_faer(q), as_faer(t));
+    let tol = 64.0
+        * f64::EPSILON
+        * t.iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+            .max(f64::MIN_POSITIVE);
+    let mut tmp = faer::Mat::<f64>::zeros(n, n);
+    let mut y = faer::Mat::<f64>::zeros(n, n);
+    // Y <- -U'QU, then T Y + Y T' = -U'QU in place.
+    matmul(tmp.as_mut(), faer::Accum::Replace, qf, uf, 1.0, par);
+    if symmetric {
+        triangular::matmul(
+            y.as_mut(),
+            triangular::BlockStructure::TriangularLower,
+            faer::Accum::Replace,
+            uf.transpose(),
+            triangular::BlockStructure::Rectangular,
+            &tmp,
+            triangular::BlockStructure::Rectangular,
+            -1.0,
+            par,
+        );
+        super::dense::mirror_lower(&mut y);
+        super::recsy::lyap_sym(tf, y.as_mut(), tol, par)?;
+    } else {
+        matmul(
+            y.as_mut(),
+            faer::Accum::Replace,
+            uf.transpose(),
+            &tmp,
+            -1.0,
+            par,
+        );
+        super::recsy::sylvester(tf, tf, y.as_mut(), tol, par)?;
+    }
+    matmul(tmp.as_mut(), faer::Accum::Replace, uf, &y, 1.0, par);
+    let mut x = faer::Mat::<f64>::zeros(n, n);
+    if symmetric {
+        triangular::matmul(
+            x.as_mut(),
+            triangular::BlockStructure::TriangularLower,
+            faer::Accum::Replace,
+            &tmp,
+            triangular::BlockStructure::Rectangular,
+            uf.transpose(),
+            triangular::BlockStructure::Rectangular,
+            1.0,
+            par,
+        );
+        super::dense::mirror_lower(&mut x);
+    } else {
+        matmul(
+            x.as_mut(),
+            faer::Accum::Replace,
+            &tmp,
+            uf.transpose(),
+            1.0,
+            par,
+        );
+    }
+    Ok(from_faer(x.as_ref()))
+}
+
+/// Whether a Hurwitz `A` of order `n` is solved by the sign function first
+/// ([`SIGN_MIN_N`] `<= n <` [`SIGN_MAX_N`]).
+fn uses_sign(n: usize) -> bool {
+    (SIGN_MIN_N..SIGN_MAX_N).contains(&n)
+}
+
 /// Largest real part of the eigenvalues of a real quasi-upper-triangular matrix.
 fn max_real_quasi_triangular(t: &Mat) -> f64 {
     block_eigenvalues(t)
@@ -583,7 +677,7 @@ fn solve_quasi_triangular_sym(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
 
 /// `T Z + Z Tjj' = rhs` for the column block `cols` (`sj` columns of length `n`, overwritten by
 /// `Z`) by back substitution over the row blocks `bl` (last first) of quasi-triangular `T`.
-fn back_substitute(
+pub(crate) fn back_substitute(
     ts: &[f64],
     n: usize,
     bl: &[(usize, usize)],

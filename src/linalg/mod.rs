@@ -17,6 +17,7 @@ pub mod eig;
 pub mod lyapunov;
 pub mod pbh;
 pub mod psd;
+pub(crate) mod recsy;
 pub mod riccati;
 pub(crate) mod schur;
 pub mod stein;
