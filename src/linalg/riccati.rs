@@ -264,9 +264,12 @@ pub fn care_with(
 /// For continuation in a parameter: when `x0` is the solution of a nearby problem this costs a
 /// few Lyapunov solves (typically 2-4 Newton steps) instead of a sign-function iteration on the
 /// `2n x 2n` Hamiltonian. That pays off while the Lyapunov solves use Bartels–Stewart
-/// (n < [`super::lyapunov::SIGN_MIN_N`]); above, a sign-function Lyapunov solve costs about two
-/// Hamiltonian sign steps, so [`care`] is as fast unless `x0` is within one or two Newton steps
-/// (measured at n = 1000: 3 steps from the solution for `0.95 Q` cost 1.6x a cold [`care`]).
+/// (n < [`super::lyapunov::SIGN_MIN_N`]); in the sign-function range of the Lyapunov solver
+/// (up to [`super::lyapunov::SIGN_MAX_N`]) a Lyapunov solve costs about two Hamiltonian sign
+/// steps, so [`care`] is as fast unless `x0` is within one or two Newton steps (measured at
+/// n = 1000 with the sign-function Lyapunov solver: 3 steps from the solution for `0.95 Q`
+/// cost 1.6x a cold [`care`]; from n = 700 on the Lyapunov solves are Bartels–Stewart on
+/// faer's blocked Schur form again).
 /// Fails with [`LinalgError::NoStabilizingSolution`] if `x0` is not stabilizing and
 /// [`LinalgError::NotConverged`] if the residual target is not reached.
 pub fn care_warm(a: &Mat, b: &Mat, q: &Mat, r: &Mat, x0: &Mat) -> Result<Care, LinalgError> {

@@ -21,8 +21,9 @@ pub(crate) struct RealSchur {
 
 /// Order from which [`real_schur`] uses faer's blocked, parallel Hessenberg reduction and the
 /// multishift QR with aggressive early deflation ([`faer_schur`]) instead of nalgebra's
-/// unblocked Francis QR (measured: n = 1000 in 0.9 s against 2.5 s; the two are equally fast
-/// near n = 60, where faer's QR switches to its unblocked double-shift kernel).
+/// unblocked Francis QR (the threshold of faer's eigenvalues in [`super::eig`]; measured at
+/// n = 1000: 1.5 s for `U` and `T` at load 6-9 on the 2-core machine, against 2.5 s quoted for
+/// nalgebra's; below 75 faer's QR is its unblocked double-shift kernel `lahqr`).
 pub(crate) const FAER_SCHUR_MIN_N: usize = 64;
 
 /// The real Schur form `A = U T U'`: from [`FAER_SCHUR_MIN_N`] on by faer's kernels
