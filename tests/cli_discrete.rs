@@ -226,52 +226,57 @@ fn c2d_writes_a_discrete_problem_that_every_command_reads_back() {
 }
 
 #[test]
-fn methods_and_commands_not_available_in_discrete_time_are_input_errors() {
+fn methods_not_available_in_discrete_time_are_input_errors_and_the_ccp_is_available() {
     let d = fixture("valid.toml").to_string_lossy().into_owned();
     exit2(
         &[
             "design",
             &d,
             "--objective",
-            "trace-inverse",
+            "trace",
             "--method",
-            "ccp",
+            "dual-lowrank",
             "--lambda",
             "0.1",
         ],
-        &[
-            "--method",
-            "ccp",
-            "not available for a discrete-time plant",
-            "--method gradient",
-        ],
+        &["not available for a discrete-time plant", "ccp or gradient"],
     );
-    // Problem 2's default method in discrete time is the gradient method.
+    // Problem 2's default method in discrete time is the gradient method; the CCP on request.
+    for (method, expect) in [(None, "gradient"), (Some("ccp"), "ccp")] {
+        let mut args = vec![
+            "design",
+            &d,
+            "--objective",
+            "trace-inverse",
+            "--lambda",
+            "0.1",
+            "--json",
+        ];
+        if let Some(m) = method {
+            args.extend(["--method", m]);
+        }
+        let out = run(&args);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["method"], expect);
+        assert_eq!(v["time_domain"], "discrete");
+    }
+    // compare's default Problem-2 method is the CCP: it runs in discrete time.
+    let dir = tempfile::tempdir().unwrap();
+    let o = dir.path().to_string_lossy().into_owned();
     let out = run(&[
-        "design",
-        &d,
-        "--objective",
-        "trace-inverse",
-        "--lambda",
-        "0.1",
-        "--json",
+        "compare", &d, "--lambda", "0.1", "--out", &o, "--t-end", "2",
     ]);
     assert_eq!(
         out.status.code(),
         Some(0),
         "{}",
         String::from_utf8_lossy(&out.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert_eq!(v["method"], "gradient");
-    assert_eq!(v["time_domain"], "discrete");
-    let dir = tempfile::tempdir().unwrap();
-    let o = dir.path().to_string_lossy().into_owned();
-    // simulate runs in discrete time (tests/discrete_adversary.rs); compare's default
-    // Problem-2 method is the CCP.
-    exit2(
-        &["compare", &d, "--lambda", "0.1", "--out", &o],
-        &["not available for a discrete-time plant"],
     );
 }
 
@@ -304,11 +309,13 @@ fn bounds_certify_and_sweep_accept_a_discrete_problem() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["spectral_radius"].as_f64().unwrap() < 1.0, "{v}");
     let o = dir.path().join("sweep").to_string_lossy().into_owned();
-    // Problem 2 is not available in discrete time: the default sweep (both problems) is refused
-    // before any point is solved; Problem 1 alone runs.
-    exit2(
-        &["sweep", &d, "--out", &o, "--points", "3"],
-        &["not available for a discrete-time plant"],
+    // The default sweep (both problems; Problem 2 by the discrete CCP) runs.
+    let out = run(&["sweep", &d, "--out", &o, "--points", "3"]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
     );
     let out = run(&[
         "sweep",

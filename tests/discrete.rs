@@ -396,3 +396,52 @@ fn c2d_problem_approaches_the_continuous_one_at_the_derived_rates() {
         assert!((1.9..2.1).contains(&po), "{file}: P_d - P* order {po}");
     }
 }
+
+#[test]
+fn c2d_problem2_value_approaches_the_continuous_one_at_the_derived_rate() {
+    // docs/discrete-time.md (e): T_d / h = T - (h/2) tr(Y G Y V^-1) + O(h^2) at the optimiser
+    // (Y = W_eps^-1 of the continuous optimal gain, G = C'C + eps I), at h = 1e-1, 1e-2, 1e-3;
+    // Problem 2 by the gradient method in both time domains (KKT points to its tolerance).
+    let hs = [1e-1, 1e-2, 1e-3];
+    let p = example("intuitive.toml");
+    let (lambda, eps) = (0.1, 1e-3);
+    let spec2 = DesignSpec {
+        objective: Objective::TraceInverse,
+        method: Some(Method::Gradient),
+        lambda: Some(lambda),
+        epsilon: eps,
+        ..DesignSpec::default()
+    };
+    let rc = design::solve(&p, &spec2).unwrap();
+    assert!(rc.verdict().is_certified(), "{:?}", rc.notes);
+    let t = rc.metrics.trace_weps_inv_vinv.unwrap();
+    let m = &p.a + &p.b * &rc.metrics.k;
+    let n = p.n();
+    let g = p.c.transpose() * &p.c + Mat::identity(n, n) * eps;
+    let we = metrics::regularized_gramian(&m, &p.c, eps).unwrap().x;
+    let y = linalg::symmetrize(&we).try_inverse().unwrap();
+    let vinv = p.v.clone().try_inverse().unwrap();
+    let first = 0.5 * (&y * &g * &y * &vinv).trace();
+    let (mut raw, mut rem) = (vec![], vec![]);
+    for h in hs {
+        let d = p.c2d(h).unwrap();
+        let rd = design::solve(&d, &spec2).unwrap();
+        assert!(rd.verdict().is_certified(), "h = {h}: {:?}", rd.notes);
+        let td = rd.metrics.trace_weps_inv_vinv.unwrap() / h;
+        raw.push((td - t).abs() / t);
+        rem.push((td - t + h * first).abs() / t);
+    }
+    for i in 0..2 {
+        let (h1, h2) = (hs[i], hs[i + 1]);
+        let o1 = order(raw[i], raw[i + 1], h1, h2);
+        let o2 = order(rem[i], rem[i + 1], h1, h2);
+        assert!(
+            (0.9..1.1).contains(&o1),
+            "h = {h1} -> {h2}: T order {o1} ({raw:?})"
+        );
+        assert!(
+            (1.7..2.3).contains(&o2),
+            "h = {h1} -> {h2}: T remainder order {o2} ({rem:?})"
+        );
+    }
+}

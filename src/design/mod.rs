@@ -6,12 +6,15 @@
 //! - [`trace_inverse_ccp`]: Problem 2 by the convex-concave procedure (Lemma 4, Algorithm 2);
 //! - [`gradient`]: Problem 2 by a barrier quasi-Newton method on `K` (beyond the paper);
 //! - [`discrete`]: Problem 1 for a discrete-time plant (dual search and SDP; issue 16);
-//! - [`discrete_gradient`]: Problem 2 for a discrete-time plant (barrier BFGS on `K`).
+//! - [`discrete_gradient`]: Problem 2 for a discrete-time plant (barrier BFGS on `K`);
+//! - [`discrete_ccp`]: Problem 2 for a discrete-time plant by the discrete analogue of
+//!   Algorithm 2 (a convex-concave procedure, `docs/discrete-time.md` (d)).
 //!
 //! Every method returns a [`DesignResult`]: the gain, its metrics recomputed from `K` by Lyapunov
 //! solves (never read off solver variables), and the evidence.
 
 pub mod discrete;
+pub mod discrete_ccp;
 pub mod discrete_gradient;
 pub mod gradient;
 pub mod lowrank;

@@ -308,6 +308,14 @@ pub fn solve_with(
                 lambda,
                 &budgeted_gradient(spec, &budget),
             ),
+            Method::Ccp => super::discrete_ccp::solve_budgeted(
+                problem,
+                nominal,
+                lambda,
+                &spec.ccp_settings(),
+                on_iteration,
+                &budget,
+            ),
             _ => super::discrete::solve_dual(problem, nominal, lambda, &dual),
         };
     }
@@ -372,20 +380,21 @@ fn budgeted_gradient(spec: &DesignSpec, budget: &Budget) -> GradientSettings {
 }
 
 /// Whether `method` can solve `problem` in its time domain: every method in continuous time;
-/// the dual search and the SDP (Problem 1) and the gradient method (Problem 2) for a discrete
-/// plant ([`DesignError::NotInDiscreteTime`] for the CCP, an input error).
+/// the dual search and the SDP (Problem 1) and the gradient method and the discrete CCP
+/// (Problem 2, [`super::discrete_ccp`]) for a discrete plant ([`DesignError::NotInDiscreteTime`]
+/// for the others, an input error).
 pub fn check_available(problem: &Problem, method: Method) -> Result<(), DesignError> {
     match (problem.is_discrete(), method) {
-        (false, _) | (true, Method::Dual | Method::Sdp | Method::Gradient) => Ok(()),
+        (false, _) | (true, Method::Dual | Method::Sdp | Method::Gradient | Method::Ccp) => Ok(()),
         (true, method) => Err(DesignError::NotInDiscreteTime {
             method,
-            available: "--method gradient for Problem 2 (dual or sdp for Problem 1)",
+            available: "--method dual or sdp for Problem 1, ccp or gradient for Problem 2",
         }),
     }
 }
 
 /// The method a discrete problem runs: the one asked for, else the dual search for Problem 1
-/// and the gradient method for Problem 2 (Algorithm 2 is not available in discrete time).
+/// and the gradient method for Problem 2 (the discrete CCP on request).
 pub(super) fn discrete_method(spec: &DesignSpec) -> Method {
     match (spec.method, spec.objective) {
         (Some(m), _) => m,
