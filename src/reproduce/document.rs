@@ -156,6 +156,14 @@ pub fn figure_files(res: &Results) -> Vec<FigureFile> {
             caption: "**Figure 3.** Eigenvalues `λᵢ(W)` (left, log scale) and `tr(W⁻¹)` (right) of the observability Gramian of `(A + BK_j, C)` over the iterations of Algorithm 2 on ADMIRE (λ = 1, ε = 10⁻⁵, δ = 10).",
         });
     }
+    if let Some(d) = &res.discrete {
+        out.push(FigureFile {
+            stem: "figd_adversary",
+            figure: d.figure(),
+            alt: "Sampled Figure 4: the adversary's estimation errors and the running cost at dt = 0.05",
+            caption: "**Figure D.** Figure 4 for ADMIRE sampled at dt = 0.05: the discrete adversary's estimation errors `e_k = x_k − x̂_k` (stairs at the samples `t = k dt`), the same for t ≥ 5 zoomed, and the running cost `Σ x'Qx + 2x'Nu + u'Ru`, under (a) the DLQR gain `K*`, (b) discrete Problem 1 (dual search) and (c) discrete Problem 2 (CCP), all at λ = 1; observer poles `z = exp(s dt)` of the paper's.",
+        });
+    }
     if let Some(f) = &res.figure4 {
         out.push(FigureFile {
             stem: "fig4_adversary",
@@ -401,6 +409,128 @@ fn figure4_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
     b.push(p("The initial transient is set by `x(0)` and the observer poles, the same for every gain; the designs act on the noise-driven part: the nearer `(A + BK, C)` is to unobservable, the larger the observer gain `L` that places the same poles, and the more the sensor noise is amplified into the estimate. These RMS values depend on the noise draw and on `x(0)` (see `results.json`), the verdicts above on this draw only."));
 }
 
+fn discrete_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
+    b.push(heading(
+        2,
+        "Appendix: discrete time (the sampled examples at dt = 0.05)",
+        "discrete",
+    ));
+    stage_status(b, res.stage("Discrete time"));
+    let Some(d) = &res.discrete else { return };
+    b.push(p(format!(
+        "Beyond the paper (issue 16, derivations in `docs/discrete-time.md`): both examples sampled by zero-order hold at dt = {} (`advobs c2d`: exact `e^(A dt)`, the sampled-data weights `Q_d`, `N_d`, `R_d` of the continuous cost by Van Loan's integral), so that the discrete cost equals the continuous cost of the held input and λ carries over. The adversary reads the samples `y_k = C x_k`. Problem 1 by the dual search (one DARE per step) and the Schur-complement SDP; Problem 2 by the gradient method (adjoint Stein gradients) and the discrete CCP (the analogue of Algorithm 2: the tangent of `X ↦ X⁻¹` as the convex majorant, section (d)), whose stopping tolerance is the continuous δ times dt. The intuitive example runs at λ = 0.1.",
+        plot::tick_label(d.dt)
+    )));
+    let mut rows = Vec::new();
+    for e in &d.examples {
+        for x in &e.designs {
+            rows.push(vec![
+                e.example.clone(),
+                x.label.clone(),
+                opt_sig(x.value, 7),
+                opt_sig(x.lq_excess, 3),
+                opt_sig(x.spectral_radius, 4),
+                match x.bounds_hold {
+                    Some(true) => "hold".into(),
+                    Some(false) => "**violated**".into(),
+                    None => "—".into(),
+                },
+                x.iterations.to_string(),
+                if x.certified {
+                    "certified".into()
+                } else {
+                    format!("**not certified** {}", x.error.clone().unwrap_or_default())
+                },
+            ]);
+        }
+    }
+    b.push(Block::Table(Table {
+        caption: Some(format!(
+            "The sampled designs (dt = {}): Problem 1's value is tr(W V), Problem 2's T = tr(W_ε⁻¹ V⁻¹); the bounds are Lemma 1d with Theorem 2d (Problem 1) or Theorem 2d and Proposition 1d (Problem 2)",
+            plot::tick_label(d.dt)
+        )),
+        header: vec![
+            "example".into(),
+            "design".into(),
+            "value".into(),
+            "tr((P − P*)V)".into(),
+            "ρ(A + BK)".into(),
+            "bounds".into(),
+            "iterations".into(),
+            "status".into(),
+        ],
+        rows,
+        reference_rows: vec![],
+    }));
+    b.push(Block::Table(Table {
+        caption: Some("The sampled problems against the continuous ones (docs/discrete-time.md (e)): `h J1_d = J1 + (h/2) tr(CVC') + O(h²)`, `K*_d = K*(I + (h/2) M*) + O(h²)`".into()),
+        header: vec![
+            "example".into(),
+            "J*_d".into(),
+            "‖K*_d − K*‖/‖K*‖".into(),
+            "‖K*_d − K*(I + hM*/2)‖/‖K*‖".into(),
+            "h J1_d".into(),
+            "J1 (continuous)".into(),
+            "O(h²) remainder".into(),
+            "T(K*_d)".into(),
+            "T_d / h".into(),
+        ],
+        rows: d
+            .examples
+            .iter()
+            .map(|e| {
+                vec![
+                    e.example.clone(),
+                    sig(e.j_star, 6),
+                    sig(e.gain_difference, 3),
+                    sig(e.gain_remainder, 3),
+                    opt_sig(e.problem1_scaled, 6),
+                    opt_sig(e.problem1_continuous, 6),
+                    opt_sig(e.problem1_remainder, 2),
+                    opt_sig(e.t_star, 6),
+                    opt_sig(e.problem2_scaled, 6),
+                ]
+            })
+            .collect(),
+        reference_rows: vec![],
+    }));
+    if let Some(f) = figs.iter().find(|f| f.id == "figd_adversary") {
+        b.push(Block::Figure(f.clone()));
+    }
+    let n = d.runs.first().map_or(0, |r| r.rms_error_second_half.len());
+    let mut header = vec!["gain".to_string()];
+    header.extend((1..=n).map(|i| format!("RMS e{} (t ≥ 10)", subscript(i))));
+    header.push("J_N".into());
+    header.push("‖L‖".into());
+    header.push("max |z| (observer)".into());
+    b.push(Block::Table(Table {
+        caption: Some(format!(
+            "The sampled adversary on ADMIRE ({} samples, observer poles {}; data: `figures/figd_trajectories.csv`)",
+            d.samples,
+            d.observer_poles
+                .iter()
+                .map(|z| sig(*z, 3))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )),
+        header,
+        rows: d
+            .runs
+            .iter()
+            .map(|r| {
+                let mut row = vec![r.gain.clone()];
+                row.extend(r.rms_error_second_half.iter().map(|v| sig(*v, 3)));
+                row.push(sig(r.final_cost, 4));
+                row.push(sig(r.observer_gain_norm, 3));
+                row.push(sig(r.observer_pole_radius, 4));
+                row
+            })
+            .collect(),
+        reference_rows: vec![],
+    }));
+    b.push(findings_block(&d.findings));
+}
+
 fn agreement_section(b: &mut Vec<Block>, res: &Results) {
     b.push(heading(
         2,
@@ -492,6 +622,7 @@ pub fn document(res: &Results, figs: &[FigureRef]) -> Document {
     admire_section(&mut b, res, figs);
     figure4_section(&mut b, res, figs);
     agreement_section(&mut b, res);
+    discrete_section(&mut b, res, figs);
     b.push(heading(2, "Files", "files"));
     b.push(Block::List(
         res.files.iter().map(|f| format!("`{f}`")).collect(),

@@ -12,7 +12,10 @@
 //! 3. [`sweep`]: Figures 1 and 2 (the trade-off with the bounds of Section III, Lemma 1's `f`),
 //!    through the library sweep engine ([`crate::sweep::run_points`]);
 //! 4. [`figure4`]: Figure 4 (the adversary's observer under the three gains);
-//! 5. [`agreement`]: Problem 1 by both methods (SDP and dual search) on both examples.
+//! 5. [`agreement`]: Problem 1 by both methods (SDP and dual search) on both examples;
+//! 6. [`discrete`]: the discrete-time appendix (issue 16): both examples sampled at
+//!    `dt = 0.05`, Problems 1 and 2 by two methods each, the discrete bounds, the `dt -> 0`
+//!    comparison and the sampled Figure 4.
 //!
 //! Every design goes through [`crate::design::solve_with`] with a [`crate::design::DesignSpec`],
 //! except where a stage needs a setting the spec does not have (noted where it happens). A stage
@@ -23,6 +26,7 @@
 
 pub mod admire;
 pub mod agreement;
+pub mod discrete;
 pub mod document;
 pub mod figure4;
 pub mod findings;
@@ -152,6 +156,8 @@ pub struct Results {
     pub figure4: Option<Figure4Results>,
     /// Problem 1 by both methods.
     pub problem1_agreement: Vec<AgreementRow>,
+    /// The discrete-time appendix (the sampled examples at `dt = 0.05`).
+    pub discrete: Option<discrete::DiscreteResults>,
     /// Files written (relative to the output directory).
     pub files: Vec<String>,
     /// Every `null` in this file, with the reason.
@@ -261,16 +267,21 @@ pub fn run(
         on_stage(&r.1);
         r
     }
-    let ((intuitive, (sweep_out, agreement)), (admire, fig4)) = rayon::join(
+    let (((intuitive, (sweep_out, agreement)), discrete), (admire, fig4)) = rayon::join(
         || {
             rayon::join(
-                || reported(on_stage, intuitive::stage(&ip, &il, deadline)),
                 || {
                     rayon::join(
-                        || reported(on_stage, sweep::stage(&ip, &il, spec.quick, deadline)),
-                        || reported(on_stage, agreement::stage(&agreement_cases, deadline)),
+                        || reported(on_stage, intuitive::stage(&ip, &il, deadline)),
+                        || {
+                            rayon::join(
+                                || reported(on_stage, sweep::stage(&ip, &il, spec.quick, deadline)),
+                                || reported(on_stage, agreement::stage(&agreement_cases, deadline)),
+                            )
+                        },
                     )
                 },
+                || reported(on_stage, discrete::stage((&ip, &il), (&ap, &al))),
             )
         },
         || {
@@ -284,7 +295,14 @@ pub fn run(
         Some(s) => (Some(s.report), s.gradient, s.findings),
         None => (None, Vec::new(), Vec::new()),
     };
-    let stages = vec![intuitive.1, sweep_out.1, admire.1, fig4.1, agreement.1];
+    let stages = vec![
+        intuitive.1,
+        sweep_out.1,
+        admire.1,
+        fig4.1,
+        agreement.1,
+        discrete.1,
+    ];
     Ok(Results {
         program: format!("advobs {}", env!("CARGO_PKG_VERSION")),
         status: overall(&stages),
@@ -299,6 +317,7 @@ pub fn run(
         sweep_findings,
         figure4: fig4.0,
         problem1_agreement: agreement.0,
+        discrete: discrete.0,
         files: Vec::new(),
         nulls: Vec::new(),
     })
@@ -328,6 +347,9 @@ impl Results {
         }
         if let Some(f) = &self.figure4 {
             out.push(("figures/fig4_trajectories.csv".into(), f.csv()));
+        }
+        if let Some(d) = &self.discrete {
+            out.push(("figures/figd_trajectories.csv".into(), d.csv()));
         }
         if let Some(s) = &self.sweep {
             out.push((
@@ -388,7 +410,7 @@ fn null_reason(key: &str) -> &'static str {
         "status" => "not a design (the nominal LQR gain K*)",
         "T" => "Problem 2 was not solved (or failed) at this lambda",
         "J_1" => "Problem 1 was not solved (or failed) at this lambda",
-        "algorithm1" | "algorithm2" | "intuitive" | "admire" | "sweep" | "figure4" => {
+        "algorithm1" | "algorithm2" | "intuitive" | "admire" | "sweep" | "figure4" | "discrete" => {
             "the stage failed: see stages[].notes"
         }
         _ => "not available: the computation failed or does not apply (see the stage's notes)",
