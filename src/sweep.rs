@@ -159,7 +159,8 @@ impl SweepSpec {
     }
 }
 
-/// The lambda grid: `points` values from `min` to `max`, linear or logarithmic.
+/// The lambda grid: `points` values from `min` to `max`, linear or logarithmic; the ends are
+/// exactly `min` and `max` (`exp(ln(min))` is not `min` in floating point).
 pub fn lambda_grid(min: f64, max: f64, points: usize, log: bool) -> Vec<f64> {
     if points <= 1 {
         return vec![min];
@@ -167,7 +168,9 @@ pub fn lambda_grid(min: f64, max: f64, points: usize, log: bool) -> Vec<f64> {
     (0..points)
         .map(|i| {
             let t = i as f64 / (points - 1) as f64;
-            if i == points - 1 {
+            if i == 0 {
+                min
+            } else if i == points - 1 {
                 max
             } else if log {
                 (min.ln() + t * (max.ln() - min.ln())).exp()

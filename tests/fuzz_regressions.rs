@@ -3,7 +3,8 @@
 //! use (`fuzz/src/harness.rs`, included below), together with the seed inputs.
 //!
 //! Saved inputs: `tests/data/fuzz/problem_file/*` (raw problem-file bytes) and
-//! `tests/data/fuzz/solvers/*` (the `solvers` target's byte encoding, see `harness::decode`).
+//! `tests/data/fuzz/{solvers,sweep_bounds,discrete}/*` (those targets' byte encoding, see
+//! `harness::decode_with`).
 //! The tests below spell out what each found bug was, on the decoded matrices.
 
 #[allow(dead_code, clippy::neg_cmp_op_on_partial_ord)]
@@ -75,6 +76,26 @@ fn replay_solver_inputs() {
     assert!(n >= 4, "only {n} inputs found");
 }
 
+/// Every saved `sweep_bounds` input (regressions and seeds) passes the harness.
+#[test]
+fn replay_sweep_bounds_inputs() {
+    let n = replay(
+        &["tests/data/fuzz/sweep_bounds", "fuzz/seeds/sweep_bounds"],
+        harness::sweep_bounds,
+    );
+    assert!(n >= 3, "only {n} inputs found");
+}
+
+/// Every saved `discrete` input (regressions and seeds) passes the harness.
+#[test]
+fn replay_discrete_inputs() {
+    let n = replay(
+        &["tests/data/fuzz/discrete", "fuzz/seeds/discrete"],
+        harness::discrete,
+    );
+    assert!(n >= 3, "only {n} inputs found");
+}
+
 /// Replay the local, uncommitted fuzz corpus (`fuzz/corpus/<target>`, grown by `cargo fuzz run`)
 /// through the harness and list every input that fails, instead of stopping at the first as
 /// libFuzzer does. By hand: `cargo test --release --test fuzz_regressions -- --ignored`.
@@ -86,6 +107,8 @@ fn replay_local_corpus() {
     for (dir, target) in [
         ("fuzz/corpus/solvers", harness::solvers as fn(&[u8])),
         ("fuzz/corpus/problem_file", harness::problem_file),
+        ("fuzz/corpus/sweep_bounds", harness::sweep_bounds),
+        ("fuzz/corpus/discrete", harness::discrete),
     ] {
         for path in files(dir) {
             let data = std::fs::read(&path).expect("readable");
@@ -384,4 +407,197 @@ fn place_with_a_huge_pole_reports_finite_poles() {
             "the pole -8 is not achieved: {pl:?}"
         );
     }
+}
+
+/// `zero_order_hold` copied its operands into the augmented generator without checking their
+/// shapes: a `B` with the wrong number of rows panicked in nalgebra ("Unable to copy from a
+/// matrix with a different shape"; the `discrete` target's first input,
+/// `tests/data/fuzz/discrete/zoh_mismatched_shapes` is the single header byte 1: n = 2, m = 1,
+/// every number zero, and the harness calls it with `B'`). A mismatch is now `None`.
+#[test]
+fn zero_order_hold_with_mismatched_shapes_is_none() {
+    use advobs::model::zero_order_hold;
+    let a = Mat::zeros(2, 2);
+    let b = Mat::zeros(2, 1);
+    let q = Mat::zeros(2, 2);
+    let r = Mat::zeros(1, 1);
+    let nw = Mat::zeros(2, 1);
+    let bt = b.transpose();
+    assert!(zero_order_hold(&a, &bt, &q, &r, &nw, 0.5).is_none());
+    assert!(zero_order_hold(&a, &b, &r, &q, &nw, 0.5).is_none());
+    assert!(zero_order_hold(&a, &b, &q, &r, &bt, 0.5).is_none());
+    assert!(zero_order_hold(&b, &a, &q, &r, &nw, 0.5).is_none());
+    // The fitting call: A = 0 gives A_d = I and B_d = h B; Q = R = 0 gives zero weights.
+    let z = zero_order_hold(&a, &mat(&[&[1.0], &[2.0]]), &q, &r, &nw, 0.5).expect("shapes fit");
+    assert_eq!(z.a, Mat::identity(2, 2));
+    assert!((z.b - mat(&[&[0.5], &[1.0]])).norm() < 1e-15);
+    assert_eq!(z.q.norm() + z.r.norm() + z.n.norm(), 0.0);
+}
+
+/// A harness false positive of the `solvers` target (`dual_stiff_closed_loop_excess`), kept so
+/// the gate that fixed it stays: `A = [[0, 1], [-1, 0]]`, `B = [[1, 0], [3.2e-319, 4.2e-314]]`,
+/// `C = [-8, -8]`, `Q = 7.48e20 I`, `R = V = I / 2`, `lambda = 0.5`. The design converges with
+/// excess `lambda` (Lemma 1's identity, no cancellation), but the closed loop is stiff
+/// (eigenvalues near `-3.9e10` and `-1`) and `J* = 3.7e20`, so the harness's recomputation
+/// `tr(P_K V) - J*` was off by `8e14` (2e-6 of `J*`, rounding amplified by the Lyapunov
+/// operator's condition), which is more than the `1e-6 J*` it allowed. The harness now asserts
+/// the recomputed excess only where the Lyapunov operator's condition estimate is at most 1e8.
+#[test]
+fn dual_search_on_a_stiff_closed_loop() {
+    let p = Problem::new(
+        None,
+        mat(&[&[0.0, 1.0], &[-1.0, 0.0]]),
+        mat(&[&[1.0, 0.0], &[3.22837e-319, 4.2440238657e-314]]),
+        mat(&[&[-8.0, -8.0]]),
+        Mat::identity(2, 2) * 7.477699038443665e20,
+        Mat::identity(2, 2) * 0.5,
+        Mat::identity(2, 2) * 0.5,
+        Default::default(),
+    )
+    .expect("valid");
+    let nominal = advobs::lqr::lqr_for(&p).expect("LQR");
+    assert!(nominal.cost > 1e20, "J* = {}", nominal.cost);
+    let d = trace_dual::solve(&p, &nominal, 0.5, &DualSettings::default()).expect("design");
+    assert_eq!(d.status, advobs::design::Status::Converged);
+    // Lemma 1's excess in the primal form (the search uses the dual one): a second method.
+    let k = &d.metrics.k;
+    let m = &p.a + &p.b * k;
+    let kt = k - &nominal.k;
+    let pt = linalg::lyap_adjoint(&m, &linalg::symmetrize(&(kt.transpose() * &p.r * &kt)))
+        .expect("stable closed loop");
+    let excess = (&pt.x * &p.v).trace();
+    assert!(excess <= 0.5 * (1.0 + 1e-3), "excess {excess}");
+    // The closed loop is stiff: that is what made tr(P_K V) - J* inaccurate.
+    let ev = linalg::closed_loop_eigenvalues(&m).expect("eigenvalues");
+    let (lo, hi) = ev.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), e| {
+        (lo.min(e.0.abs()), hi.max(e.0.abs()))
+    });
+    assert!(hi / lo > 1e9, "eigenvalues {ev:?}");
+}
+
+/// `nonempty_subsets(p, p, _)` lists every subset but the empty and the full one: `2^p - 2`
+/// (a harness assertion expected `2^p - 1` and failed on the first one-sensor input of the
+/// `sweep_bounds` target, `tests/data/fuzz/sweep_bounds/one_sensor_no_subsets`).
+#[test]
+fn nonempty_subsets_count() {
+    for p in 1..=5usize {
+        let s = advobs::bounds::nonempty_subsets(p, p, 64).expect("small");
+        assert_eq!(s.len(), (1 << p) - 2, "p = {p}");
+        assert!(s.iter().all(|r| !r.is_empty() && r.len() < p));
+    }
+}
+
+/// `zero_order_hold` refused `||F|| h > 1e30` by `f.norm() * h <= 1e30`, which a negative `h`
+/// always passes: for `A = [[-5.5e303, 2], [-2, 0.5]]`, `B = [0.5; 0.5]` and
+/// `h = -1.86e-184` (`||F|| |h| ~ 1e120`) nalgebra's matrix exponential squared for minutes
+/// (`zoh_negative_step_hang`, a timeout of the `discrete` target). A step that is not finite
+/// and nonnegative is now `None` (`Problem::c2d` already refused it).
+#[test]
+fn zero_order_hold_with_a_negative_step_is_none() {
+    use advobs::model::zero_order_hold;
+    within("zero_order_hold", 10, || {
+        let a = mat(&[&[-5.486124068793689e303, 2.0], &[-2.0, 0.5]]);
+        let b = mat(&[&[0.5], &[0.5]]);
+        let q = Mat::identity(2, 2) * -0.125;
+        let r = mat(&[&[0.0]]);
+        let nw = Mat::zeros(2, 1);
+        assert!(zero_order_hold(&a, &b, &q, &r, &nw, -1.8568942594622377e-184).is_none());
+        let i = Mat::identity(2, 2);
+        for h in [-0.5, f64::NAN, f64::NEG_INFINITY, f64::INFINITY] {
+            assert!(zero_order_hold(&i, &b, &q, &r, &nw, h).is_none(), "h = {h}");
+        }
+        // h = 0: e^0 = I, no integral.
+        let z = zero_order_hold(&i, &b, &q, &r, &nw, 0.0).expect("h = 0");
+        assert_eq!(z.a, i);
+        assert_eq!(z.b.norm(), 0.0);
+    });
+}
+
+/// The PBH test's symmetric path (used for a symmetric `A`) formed `G_N R^-1` from
+/// `G = U'B` with entries near `f64::MAX`: it overflowed to NaN and nalgebra's SVD panicked
+/// ("Singular value was NaN") inside `place_observer` for `A = [[9.1e-310, -8], [-8, -8]]`,
+/// `C = [-f64::MAX, -f64::MAX]` (`pbh_symmetric_near_block_overflow`, the `solvers` target).
+/// A non-finite near block is now a typed error, and the placement fails with it.
+#[test]
+fn pbh_symmetric_path_with_overflowing_input_is_an_error() {
+    use advobs::linalg::pbh;
+    let a = mat(&[&[9.12627949778344e-310, -8.0], &[-8.0, -8.0]]);
+    let ct = mat(&[&[-f64::MAX], &[-f64::MAX]]);
+    within("PBH", 10, move || {
+        let _ = pbh::uncontrollable_modes(&a, &ct, pbh::DEFAULT_PBH_TOL);
+        let c = ct.transpose();
+        let poles = [(-f64::MAX, 0.0), (-f64::MAX, 0.0)];
+        assert!(advobs::adversary::place::place_observer(&a, &c, &poles).is_err());
+    });
+}
+
+/// `lambda_grid(min, max, points, true)` started at `exp(ln(min))`, which is not `min` in
+/// floating point: `--lambda-min 0.01 --log` swept `lambda = 0.010000000000000004` first (the
+/// `sweep_bounds` target's check that the grid starts at `min`, on the seed
+/// `lambda_grid_log_first_point`: min 0.01, max 0.5, 4 points). Both ends are now exact.
+#[test]
+fn lambda_grid_ends_are_exact() {
+    assert_ne!((0.01f64).ln().exp(), 0.01);
+    for (min, max) in [(0.01, 0.5), (1e-3, 1.0), (0.3, 7.0)] {
+        for log in [true, false] {
+            let g = advobs::sweep::lambda_grid(min, max, 4, log);
+            assert_eq!(g.len(), 4);
+            assert_eq!(g[0], min, "{g:?}");
+            assert_eq!(g[3], max, "{g:?}");
+            assert!(g.windows(2).all(|w| w[0] < w[1]), "{g:?}");
+        }
+    }
+}
+
+/// A harness false positive of the `solvers` target (`dual_excess_rounding_floor`):
+/// `A = [[7.1e-304, -8, -8], [-7.75, -8, -8], [-8, -8, 5.4e-312]]`,
+/// `B = [[-8, -8], [-8, -8], [-7.875, -8]]`, `C = [[6.375, 5.125, 5.125], [5.125, 5.125, 5.125]]`,
+/// `Q = V = 5.125 I`, `R = 5.125 I`, `lambda = 1e-9` against `J* = 9.6e4` (the harness's cap of
+/// 20 iterations, after which Brent's method finishes). The converged design's excess is
+/// `1.0000047e-9`, 4.7e-15 above lambda: within the design's own rule
+/// (`1e-7 max(lambda, 1e-12 J*)`, the rounding floor of an excess against `J*`), not within the
+/// `1e-6 lambda` the harness allowed; the harness now uses the same floor.
+#[test]
+fn dual_search_excess_at_the_rounding_floor() {
+    let c = 5.125;
+    let p = Problem::new(
+        None,
+        mat(&[
+            &[7.119367177747065e-304, -8.0, -8.0],
+            &[-7.75, -8.0, -8.0],
+            &[-8.0, -8.0, 5.41108926696e-312],
+        ]),
+        mat(&[&[-8.0, -8.0], &[-8.0, -8.0], &[-7.875, -8.0]]),
+        mat(&[&[6.375, c, c], &[c, c, c]]),
+        Mat::identity(3, 3) * c,
+        Mat::identity(2, 2) * c,
+        Mat::identity(3, 3) * c,
+        Default::default(),
+    )
+    .expect("valid");
+    let nominal = advobs::lqr::lqr_for(&p).expect("LQR");
+    let settings = DualSettings {
+        max_iterations: 20,
+        ..DualSettings::default()
+    };
+    let lambda = 1e-9;
+    let d = trace_dual::solve(&p, &nominal, lambda, &settings).expect("design");
+    let floor = 1e-7 * lambda.max(1e-12 * nominal.cost);
+    // Lemma 1's excess in the primal form, a second method (the search uses the dual form).
+    let k = &d.metrics.k;
+    let m = &p.a + &p.b * k;
+    let kt = k - &nominal.k;
+    let pt = linalg::lyap_adjoint(&m, &linalg::symmetrize(&(kt.transpose() * &p.r * &kt)))
+        .expect("stable closed loop");
+    let excess = (&pt.x * &p.v).trace();
+    if d.status == advobs::design::Status::Converged {
+        assert!(
+            excess <= lambda + 10.0 * floor,
+            "excess {excess:e}, floor {floor:e}"
+        );
+    }
+    assert!(
+        (excess - d.metrics.lq_excess).abs() <= 1e-9 * excess,
+        "{excess:e}"
+    );
 }

@@ -4,5 +4,5 @@
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
-    advobs_fuzz::harness::solvers(data);
+    advobs_fuzz::harness::solvers_fuzz(data);
 });

@@ -419,6 +419,13 @@ fn symmetric_sigma_min(lambda: &[f64], g: &Mat, l: f64, thr: f64) -> Result<f64,
             meff[(r, r)] = lambda[i] - l;
         }
         meff.view_mut((0, k), (k, m)).copy_from(&gn);
+        // `G_N R^-1` overflows for huge `G` against a tiny `D_F` (fuzz:
+        // `pbh_symmetric_near_block_overflow`); nalgebra's SVD panics on a NaN singular value.
+        if !super::is_finite(&meff) {
+            return Err(LinalgError::NonFinite {
+                what: "the near block of the PBH test",
+            });
+        }
         let sv = meff
             .try_svd(false, false, f64::EPSILON, SVD_MAX_ITER)
             .ok_or(not_converged("SVD of the near block (PBH test)"))?

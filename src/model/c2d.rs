@@ -46,8 +46,9 @@ pub struct ZeroOrderHold {
 }
 
 /// Zero-order hold of `(A, B)` and the weight `[[Q, N], [N', R]]` over `h` (module docs).
-/// `None` when `||F|| h` or `||G|| h` is beyond the exponential's range or a result is not
-/// finite.
+/// `None` when the shapes do not fit (`A` n x n, `B` n x m, `Q` n x n, `R` m x m, `N` n x m),
+/// `h` is not finite and nonnegative, `||F|| h` or `||G|| h` is beyond the exponential's range
+/// or a result is not finite.
 pub fn zero_order_hold(
     a: &Mat,
     b: &Mat,
@@ -57,6 +58,15 @@ pub fn zero_order_hold(
     h: f64,
 ) -> Option<ZeroOrderHold> {
     let (n, m) = (a.nrows(), b.ncols());
+    if a.ncols() != n
+        || b.nrows() != n
+        || q.shape() != (n, n)
+        || r.shape() != (m, m)
+        || nw.shape() != (n, m)
+        || !(h.is_finite() && h >= 0.0)
+    {
+        return None;
+    }
     let d = n + m;
     let mut f = Mat::zeros(d, d);
     f.view_mut((0, 0), (n, n)).copy_from(a);
