@@ -601,3 +601,46 @@ fn dual_search_excess_at_the_rounding_floor() {
         "{excess:e}"
     );
 }
+
+/// Lemma 1's `f(lambda) = (c lambda + sqrt(c^2 lambda^2 + q lambda)) / q` squared its terms:
+/// for `A = Q = R = V = 1e-150`, `B = -5.375`, `C = [-8; 1e-150; 1e-150]` and
+/// `lambda = 8 J* = 1.5e-300` (`q = 9.3e-302`) both squares underflowed to 0, `f` came out 8
+/// instead of 16.9, and Theorem 2.1's lower bound on `tr(W V)` twice too high: a converged
+/// design "beat" it (`theorem2_bound_underflow`, the `solvers` target). The root is now a hypot
+/// of unsquared terms.
+#[test]
+fn lemma1_f_without_underflow() {
+    let tiny = 1e-150;
+    let p = Problem::new(
+        None,
+        mat(&[&[tiny]]),
+        mat(&[&[-5.375]]),
+        mat(&[&[-8.0], &[tiny], &[tiny]]),
+        mat(&[&[tiny]]),
+        mat(&[&[tiny]]),
+        mat(&[&[tiny]]),
+        Default::default(),
+    )
+    .expect("valid");
+    let nominal = advobs::lqr::lqr_for(&p).expect("LQR");
+    let b = advobs::bounds::Bounds::new(&p, &nominal, tiny).expect("bounds");
+    let lambda = 8.0 * nominal.cost;
+    assert!(lambda < 1e-299, "{lambda:e}");
+    // f is homogeneous of degree 0 in (lambda, q): evaluate it with both scaled by 1e300.
+    let c = b.norm_zstar * b.norm_vinv * b.norm_b;
+    let (ls, qs) = (lambda * 1e300, b.min_eig_zstar * b.min_eig_r * 1e300);
+    let f = (c * ls + ((c * ls).powi(2) + qs * ls).sqrt()) / qs;
+    assert!(
+        (b.f(lambda) - f).abs() <= 1e-12 * f,
+        "f = {} vs {f}",
+        b.f(lambda)
+    );
+    // The designed gain respects Theorem 2.1 at its lambda.
+    let d = trace_dual::solve(&p, &nominal, lambda, &DualSettings::default()).expect("design");
+    let lb = b.trace_lower_bound(lambda);
+    assert!(
+        d.metrics.trace_wv >= lb * (1.0 - 1e-9),
+        "{:e} < {lb:e}",
+        d.metrics.trace_wv
+    );
+}

@@ -428,7 +428,10 @@ impl Bounds {
         }
         let (c, q) = (self.lemma1_c(), self.lemma1_q());
         let cl = c * lambda;
-        let f_p = (cl + (cl * cl + q * lambda).sqrt()) / q;
+        // sqrt(cl^2 + q lambda) as a hypot of unsquared terms: for lambda ~ 1e-300 and
+        // q ~ 1e-301 both squares underflow to 0 and f came out half its value (fuzz:
+        // `theorem2_bound_underflow`).
+        let f_p = (cl + cl.hypot(q.sqrt() * lambda.sqrt())) / q;
         match self.lemma1_f_s(lambda) {
             Some(f_s) => f_s.min(f_p),
             None => f_p,
