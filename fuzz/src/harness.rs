@@ -708,7 +708,9 @@ fn excess_within_budget(
     what: &str,
 ) {
     let j = nominal.cost;
-    if !(residual < 1e-10 && cond <= 1e8 && j.is_finite()) {
+    // `K'RK` in the right-hand side loses ~cond(R) eps of `||K||^2 ||R||`
+    // (`dual_excess_ill_conditioned_r`: cond(R) ~ 1e13, the recomputed excess off by 3e-4).
+    if !(residual < 1e-10 && cond <= 1e8 && j.is_finite() && spd_cond(&p.r) <= 1e8) {
         return;
     }
     let trace = (x * &p.v).trace();
