@@ -338,6 +338,17 @@ fn assemble(
         }
         None => None,
     };
+    // A stabilizing gain can still overflow the metrics (a closed loop at the edge of the range
+    // of floating point); no result may carry an infinite cost or observability.
+    for (value, what) in [
+        ((&p * v).trace(), "J_s(K) = tr(P V)"),
+        ((&pt * v).trace(), "tr((P - P*) V)"),
+        ((&w * v).trace(), "tr(W V)"),
+    ] {
+        if !value.is_finite() {
+            return Err(LinalgError::NonFinite { what }.into());
+        }
+    }
     let n = problem.n();
     let eye = Mat::identity(n, n);
     let (max_real, spectral_radius) = stability;
