@@ -1401,8 +1401,11 @@ fn c2d_checks(x: &SolverInput) {
         if nw.norm() == 0.0 && symmetric && psd(&ev_q) && psd(&ev_r) && gnorm.is_finite() {
             for (v, what) in [(&z.q, "Q_d"), (&z.r, "R_d")] {
                 let min = linalg::sym_eigenvalues(v).last().copied().unwrap_or(0.0);
+                // The eigensolver's own rounding (relative to the matrix) and the subnormal
+                // range bound the floor when the scale `gnorm h` underflows.
+                let floor = 16.0 * f64::EPSILON * v.norm() + f64::MIN_POSITIVE;
                 assert!(
-                    min >= -1e-12 * gnorm * h * (1.0 + z.a.norm().powi(2)),
+                    min >= -1e-12 * gnorm * h * (1.0 + z.a.norm().powi(2)) - floor,
                     "{what} of a PSD weight has eigenvalue {min:e}"
                 );
             }
