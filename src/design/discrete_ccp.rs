@@ -403,19 +403,7 @@ pub fn solve_budgeted(
     budget: &Budget,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
-    check_positive("epsilon", settings.epsilon)?;
-    check_positive("delta", settings.delta)?;
-    check_positive("acceptance_tolerance", settings.acceptance_tolerance)?;
-    if let Some(r) = settings.relative_delta {
-        check_positive("relative_delta", r)?;
-    }
-    if !(settings.constraint_margin.is_finite() && (0.0..1.0).contains(&settings.constraint_margin))
-    {
-        return Err(DesignError::BadParameter {
-            name: "constraint_margin",
-            value: settings.constraint_margin,
-        });
-    }
+    settings.validate()?;
     let start = Instant::now();
     let ctx = Context::new(problem, nominal, lambda, settings.epsilon)?;
     let mut notes = vec![format!(

@@ -140,6 +140,26 @@ pub struct CcpSettings {
     pub acceptance_tolerance: f64,
 }
 
+impl CcpSettings {
+    /// Check the settings (both CCPs, continuous and discrete, call it): `epsilon`, `delta`,
+    /// `acceptance_tolerance` and `relative_delta` positive, `constraint_margin` in `[0, 1)`.
+    pub fn validate(&self) -> Result<(), DesignError> {
+        check_positive("epsilon", self.epsilon)?;
+        check_positive("delta", self.delta)?;
+        check_positive("acceptance_tolerance", self.acceptance_tolerance)?;
+        if let Some(r) = self.relative_delta {
+            check_positive("relative_delta", r)?;
+        }
+        if !(self.constraint_margin.is_finite() && (0.0..1.0).contains(&self.constraint_margin)) {
+            return Err(DesignError::BadParameter {
+                name: "constraint_margin",
+                value: self.constraint_margin,
+            });
+        }
+        Ok(())
+    }
+}
+
 impl Default for CcpSettings {
     fn default() -> Self {
         Self {
@@ -617,19 +637,7 @@ pub fn solve_budgeted(
     budget: &Budget,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
-    check_positive("epsilon", settings.epsilon)?;
-    check_positive("delta", settings.delta)?;
-    check_positive("acceptance_tolerance", settings.acceptance_tolerance)?;
-    if let Some(r) = settings.relative_delta {
-        check_positive("relative_delta", r)?;
-    }
-    if !(settings.constraint_margin.is_finite() && (0.0..1.0).contains(&settings.constraint_margin))
-    {
-        return Err(DesignError::BadParameter {
-            name: "constraint_margin",
-            value: settings.constraint_margin,
-        });
-    }
+    settings.validate()?;
     let start = Instant::now();
     let ctx = Context::new(problem, nominal, lambda, settings.epsilon)?;
     let mut notes = Vec::new();
