@@ -434,6 +434,15 @@ fn reproduce_with_a_tiny_time_limit_is_not_certified_but_complete() {
     let a2 = &v["admire"]["algorithm2"];
     assert_eq!(a2["status"], "time_limit", "{a2}");
     assert!(a2["constraint_slack"].as_f64().unwrap() >= 0.0);
+    // The discrete appendix's designs are bounded by the same deadline: none of them ran to
+    // its certificate (without the limit all eight are certified).
+    let examples = v["discrete"]["examples"].as_array().unwrap();
+    assert_eq!(examples.len(), 2);
+    for ex in examples {
+        for d in ex["designs"].as_array().unwrap() {
+            assert_eq!(d["certified"], false, "{d}");
+        }
+    }
     assert!(out.join("manifest.json").exists());
 }
 

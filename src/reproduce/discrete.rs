@@ -15,7 +15,7 @@ use super::findings::Finding;
 use crate::adversary::Trajectory;
 use crate::adversary::experiment::{self, ExperimentSpec, GainChoice, Setup};
 use crate::bounds::Bounds;
-use crate::design::{self, DesignResult, DesignSpec, Hooks, Method, Objective};
+use crate::design::{self, DesignResult, DesignSpec, Method, Objective};
 use crate::lqr::{self, Lqr};
 use crate::model::Problem;
 use crate::report::format::sig;
@@ -189,11 +189,12 @@ fn design_of(
     bounds: Option<&Bounds>,
     spec: &DesignSpec,
     label: &str,
+    deadline: Option<Instant>,
 ) -> (DiscreteDesign, Option<DesignResult>) {
     let t = Instant::now();
     let r = spec
         .validate()
-        .and_then(|_| design::solve_with(problem, nominal, spec, Hooks::default()));
+        .and_then(|_| design::solve_with(problem, nominal, spec, super::hooks(deadline)));
     let seconds = t.elapsed().as_secs_f64();
     match r {
         Ok(r) => {
@@ -251,7 +252,14 @@ type Sampled = (DiscreteExample, Problem, Lqr, [Option<DesignResult>; 2]);
 
 /// One sampled example: its designs and the comparison with the continuous problem `cont`.
 /// Returns the designed gains (Problem 1 dual, Problem 2 CCP) for the sampled Figure 4.
-fn example(cont: &Problem, cont_nominal: &Lqr, lambda: f64) -> Result<Sampled, String> {
+/// `deadline`: the run's ([`super::ReproduceSpec::time_limit`]); a design still running at it
+/// returns its best feasible point with status `time_limit` (not certified).
+fn example(
+    cont: &Problem,
+    cont_nominal: &Lqr,
+    lambda: f64,
+    deadline: Option<Instant>,
+) -> Result<Sampled, String> {
     let name = cont.name.clone().unwrap_or_default();
     let d = cont.c2d(DT).map_err(|e| e.to_string())?;
     let nominal = lqr::lqr_for(&d).map_err(|e| format!("{name}: DLQR: {e}"))?;
@@ -279,7 +287,9 @@ fn example(cont: &Problem, cont_nominal: &Lqr, lambda: f64) -> Result<Sampled, S
     ];
     let mut out: Vec<(DiscreteDesign, Option<DesignResult>)> = cases
         .par_iter()
-        .map(|&(o, m, label)| design_of(&d, &nominal, bounds.as_ref(), &spec(o, m), label))
+        .map(|&(o, m, label)| {
+            design_of(&d, &nominal, bounds.as_ref(), &spec(o, m), label, deadline)
+        })
         .collect();
     let value = |i: usize| out[i].0.value;
     let p1_rel = rel(value(1), value(0));
@@ -301,7 +311,7 @@ fn example(cont: &Problem, cont_nominal: &Lqr, lambda: f64) -> Result<Sampled, S
             relative: false,
             ..DesignSpec::for_problem(cont)
         },
-        Hooks::default(),
+        super::hooks(deadline),
     )
     .ok()
     .filter(|r| r.verdict().is_certified())
@@ -347,10 +357,12 @@ fn example(cont: &Problem, cont_nominal: &Lqr, lambda: f64) -> Result<Sampled, S
 }
 
 /// Run the stage on the continuous intuitive example (at `lambda = 0.1`) and ADMIRE (at its
-/// file's `lambda`).
+/// file's `lambda`), every design bounded by `deadline` (the run's
+/// [`super::ReproduceSpec::time_limit`]).
 pub fn stage(
     intuitive: (&Problem, &Lqr),
     admire: (&Problem, &Lqr),
+    deadline: Option<Instant>,
 ) -> (Option<DiscreteResults>, StageRecord) {
     let start = Instant::now();
     let fail = |msg: String| (None, StageRecord::new(NAME, start, false, true, vec![msg]));
@@ -360,8 +372,8 @@ pub fn stage(
         .lambda
         .unwrap_or(crate::paper::ADMIRE_LAMBDA);
     let (ri, ra) = rayon::join(
-        || example(intuitive.0, intuitive.1, 0.1),
-        || example(admire.0, admire.1, admire_lambda),
+        || example(intuitive.0, intuitive.1, 0.1, deadline),
+        || example(admire.0, admire.1, admire_lambda, deadline),
     );
     let (ri, ra) = match (ri, ra) {
         (Ok(i), Ok(a)) => (i, a),

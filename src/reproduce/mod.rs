@@ -281,7 +281,7 @@ pub fn run(
                         },
                     )
                 },
-                || reported(on_stage, discrete::stage((&ip, &il), (&ap, &al))),
+                || reported(on_stage, discrete::stage((&ip, &il), (&ap, &al), deadline)),
             )
         },
         || {
