@@ -644,3 +644,110 @@ fn lemma1_f_without_underflow() {
         d.metrics.trace_wv
     );
 }
+
+/// `dare_cross` returned `Ok` with a non-finite solution (`dare_cross_nonfinite_solution`, the
+/// `discrete` target): `A = [[1.1, 0.2, 0], [0, 0.9, 0.1], [0, 0, 1.5]]` (unstable mode 1.5
+/// reached only through `B[2][1] = 7.5e-155`), `B = [[1, 0], [0, 0], [0, 7.5e-155]]`,
+/// `Q = R = -8 I` and the cross weight `S = -8 K'` with `K = [[3.2e-319, -8, -8], [0, 0, 0]]`.
+/// A solution is finite or an error.
+#[test]
+fn dare_cross_with_a_nearly_uncontrollable_unstable_mode_is_finite_or_an_error() {
+    let a = mat(&[&[1.1, 0.2, 0.0], &[0.0, 0.9, 0.1], &[0.0, 0.0, 1.5]]);
+    let b = mat(&[&[1.0, 0.0], &[0.0, 0.0], &[0.0, 7.458340731200207e-155]]);
+    let q = Mat::identity(3, 3) * -8.0;
+    let r = Mat::identity(2, 2) * -8.0;
+    let k = mat(&[&[3.22837e-319, -8.0, -8.0], &[0.0, 0.0, 0.0]]);
+    let s = k.transpose() * -8.0;
+    within("dare_cross", 10, move || {
+        if let Ok(d) = advobs::linalg::dare_cross(&a, &b, &q, &r, &s) {
+            assert!(
+                advobs::linalg::is_finite(&d.x) && advobs::linalg::is_finite(&d.gain),
+                "X = {}, gain = {}",
+                d.x,
+                d.gain
+            );
+        }
+    });
+}
+
+/// A harness false positive of the `solvers` target (`dual_excess_care_conditioning`): for
+/// `A` (4 x 4, entries -8..1 and subnormals), `B` with a 1e6 entry, `C` with 1e12 entries,
+/// `Q = 4e24 11' + 1e12 I` (cond ~1.6e13), `R = V = 1e12 I`, the harness recomputed a
+/// converged dual design's excess as `tr(P_K V) - J*` = 7.0775099e25 against lambda =
+/// 7.0774889e25. A 60-digit Newton–Kleinman solution (mpmath, started from the design's gain)
+/// gives `J* = 8.84697930380699e24`: the CARE's `J*` (8.846861e24) is off by 1.3e-5, which the
+/// recomputation inherits, while the true excess of the design's gain, 7.0774931e25, is within
+/// the harness's slack `1e-6 (lambda + J*)`. The harness now skips the subtracted check when
+/// the first-order bound on `J*`'s error (`harness::care_cost_error`) exceeds a tenth of the
+/// slack; here the bound must cover the actual error.
+#[test]
+fn care_cost_error_bound_covers_an_ill_conditioned_cost() {
+    let col = |d: &[f64], r: usize, c: usize| Mat::from_column_slice(r, c, d);
+    let a = col(
+        &[
+            -5.375,
+            1.385686295048365e-309,
+            -8.0,
+            0.0,
+            0.0,
+            -8.0,
+            3.22837e-319,
+            0.0,
+            1.0,
+            -8.0,
+            -7.25,
+            1.0,
+            0.0,
+            -8.0,
+            -8.0,
+            0.0,
+        ],
+        4,
+        4,
+    );
+    let b = col(
+        &[
+            -8.0,
+            2.7516420536594796e-135,
+            3.22837e-319,
+            -2.0000000000001137,
+            1e6,
+            0.0,
+            -6.0,
+            1.4912109375,
+            1.257546e-317,
+            -8.0,
+            1.0,
+            -8.0,
+        ],
+        4,
+        3,
+    );
+    let c = col(
+        &[
+            1.26e-321,
+            -1.4664329504408496e-238,
+            3.22837e-319,
+            1e12,
+            3.2347e-319,
+            1e12,
+            1.940219506e-314,
+            1e12,
+        ],
+        2,
+        4,
+    );
+    let q = Mat::from_element(4, 4, 4e24) + Mat::identity(4, 4) * 1e12;
+    let r = Mat::identity(3, 3) * 1e12;
+    let v = Mat::identity(4, 4) * 1e12;
+    let p = advobs::model::Problem::new(None, a, b, c, q, r, v, Default::default()).unwrap();
+    let nominal = advobs::lqr::lqr_for(&p).unwrap();
+    let j_star_60_digits = 8.846_979_303_806_991e24;
+    let actual = (nominal.cost - j_star_60_digits).abs();
+    let bound = harness::care_cost_error(&p, &nominal);
+    assert!(
+        actual > 1e-6 * j_star_60_digits,
+        "J* error {actual:e} (no longer inexact?)"
+    );
+    assert!(bound >= actual, "bound {bound:e} < actual error {actual:e}");
+}

@@ -670,12 +670,24 @@ fn check_dual(
         (linalg::symmetrize(&(&p.q + k.transpose() * &p.r * k)), true),
         (linalg::symmetrize(&(kt.transpose() * &p.r * &kt)), false),
     ];
+    let j_error = care_cost_error(p, nominal);
     for (rhs, subtract) in excesses {
         let Ok(pk) = linalg::lyap_adjoint(&m, &rhs) else {
             continue;
         };
         let cond = 2.0 * m.norm() * pk.x.norm() / rhs.norm();
-        excess_within_budget(&pk.x, pk.residual, cond, subtract, p, nominal, lambda, "");
+        let j_err = if subtract { j_error } else { 0.0 };
+        excess_within_budget(
+            &pk.x,
+            pk.residual,
+            cond,
+            subtract,
+            j_err,
+            p,
+            nominal,
+            lambda,
+            "",
+        );
     }
     if let Some(b) = bnds
         && b.lyapunov_residual < 1e-10
@@ -692,16 +704,38 @@ fn check_dual(
     }
 }
 
+/// First-order bound on the rounding error of `J* = tr(P* V)` from the CARE's conditioning:
+/// `tr(V) ||Omega^-1|| 16 eps (2 ||A'P*|| + ||P* B R^-1 B' P*|| + ||Q||)`, where
+/// `Omega(Y) = M*'Y + Y M*` is the closed loop's Lyapunov operator and
+/// `||Omega^-1|| = ||Omega^-1(I)||` (a positive map attains its norm at the identity). A
+/// backward-stable CARE solve leaves a residual of about `eps` times the bracket, which
+/// `Omega^-1` maps to the error of `P*` (`solvers/dual_excess_care_conditioning`: `Q = 4e24 11'
+/// + 1e12 I`, `J*` off by 1.3e-5 relative against a 60-digit Newton–Kleinman solution).
+pub fn care_cost_error(p: &Problem, nominal: &lqr::Lqr) -> f64 {
+    let n = p.n();
+    let m = &p.a + &p.b * &nominal.k;
+    let Ok(y) = linalg::lyap_adjoint(&m, &Mat::identity(n, n)) else {
+        return f64::INFINITY;
+    };
+    let bk = &p.b * &nominal.k;
+    let bracket =
+        2.0 * (p.a.transpose() * &nominal.p).norm() + (nominal.p.clone() * &bk).norm() + p.q.norm();
+    let e = p.v.trace().abs() * y.x.norm() * 16.0 * f64::EPSILON * bracket;
+    if e.is_finite() { e } else { f64::INFINITY }
+}
+
 /// Assert that the excess recomputed from `x` (the cost matrix `P_K` when `subtract`, so the
 /// excess is `tr(P_K V) - J*`; else Lemma 1's `P~`, the excess `tr(P~ V)`) is within `lambda`,
 /// when the solve that produced `x` (residual `residual`, condition estimate `cond`) is
-/// trustworthy.
+/// trustworthy and the error `j_error` of the `J*` it subtracts ([`care_cost_error`]) is
+/// below a tenth of the allowed slack.
 #[allow(clippy::too_many_arguments)]
 fn excess_within_budget(
     x: &Mat,
     residual: f64,
     cond: f64,
     subtract: bool,
+    j_error: f64,
     p: &Problem,
     nominal: &lqr::Lqr,
     lambda: f64,
@@ -724,7 +758,7 @@ fn excess_within_budget(
     } else {
         return;
     };
-    if excess.is_finite() {
+    if excess.is_finite() && j_error <= 0.1 * slack {
         assert!(
             excess <= lambda + slack,
             "converged {what}design violates the constraint: excess {excess:e} > lambda \
@@ -1807,6 +1841,7 @@ fn check_discrete_dual(
             pk.residual,
             cond,
             true,
+            0.0,
             p,
             nominal,
             lambda,

@@ -273,6 +273,14 @@ pub fn dare_with(
         match attempt {
             Ok(mut d) => {
                 d.x *= scaling;
+                // Undoing the scaling can overflow a solution near f64::MAX (fuzz regression
+                // `dare_cross_nonfinite_solution`).
+                if !(super::is_finite(&d.x) && super::is_finite(&d.gain)) {
+                    first_err.get_or_insert(LinalgError::NoStabilizingSolution {
+                        reason: "the solution overflows double precision".into(),
+                    });
+                    continue;
+                }
                 d.scaling = scaling;
                 d.shift = gamma;
                 d.seconds = start.elapsed().as_secs_f64();
