@@ -286,6 +286,27 @@ fn random_case(n: usize) {
     );
     assert!(t > 10.0 * t_star, "T = {t} vs T(K*) = {t_star}");
     assert!(t > t_p1, "T = {t} vs T(Problem 1) = {t_p1}");
+    // Issue 17: the Newton polish ends at a KKT point of Problem 2 (KKT <= 1e-6), recomputed
+    // here from the public gradients (checked against central differences above).
+    assert_eq!(r.status, Status::Converged, "{:?}", r.notes);
+    let kkt = kkt_measure(&p, &l, &r.metrics.k, lambda);
+    assert!(kkt <= 1e-6, "n = {n}: KKT measure {kkt:.3e}");
+}
+
+/// The KKT stationarity measure of Problem 2 at `k` (module docs of the gradient method):
+/// `||grad ln T - nu grad E||_F max(||K||_F, ||K*||_F)` with the least-squares multiplier
+/// `nu = max(0, <grad ln T, grad E> / ||grad E||^2)` when the constraint is active
+/// (`lambda - E <= 1e-3 lambda`), else `nu = 0`.
+fn kkt_measure(p: &Problem, l: &Lqr, k: &Mat, lambda: f64) -> f64 {
+    let g = grad::gradients(p, l, k, 1e-4).unwrap();
+    let glt = &g.grad_t / g.t;
+    let active = lambda - g.lq_excess <= 1e-3 * lambda;
+    let nu = if active {
+        (glt.dot(&g.grad_lq) / g.grad_lq.norm_squared()).max(0.0)
+    } else {
+        0.0
+    };
+    (&glt - &g.grad_lq * nu).norm() * k.norm().max(l.k.norm())
 }
 
 #[test]
@@ -301,6 +322,14 @@ fn random_n10() {
 #[test]
 fn random_n20() {
     random_case(20);
+}
+
+/// n = 40 (about 25 s in release: the polish takes ~35 Newton steps with an 800 x 800
+/// Hessian): `cargo test --release --test gradient -- --ignored random_n40`.
+#[test]
+#[ignore]
+fn random_n40() {
+    random_case(40);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -167,10 +167,21 @@ impl Run<'_> {
 
     /// Move `k` onto the boundary band along `v` (secant iteration on `E(k + beta v) = target`,
     /// started from the linearisation with `grad E` at the previous iterate).
-    fn restore(&self, k: Mat, v: &Mat, ge: &Mat) -> Option<Point> {
-        let lambda = self.ctx.lambda;
-        let band = ACTIVE_BAND * lambda;
-        let (target, half) = (lambda - 0.55 * band, 0.45 * band);
+    pub(super) fn restore(&self, k: Mat, v: &Mat, ge: &Mat) -> Option<Point> {
+        let band = ACTIVE_BAND * self.ctx.lambda;
+        self.restore_to(k, v, ge, self.ctx.lambda - 0.55 * band, 0.45 * band)
+    }
+
+    /// Move `k` along `v` until `|E - target| <= half` (secant iteration on
+    /// `E(k + beta v) = target`, started from the linearisation with `ge`).
+    pub(super) fn restore_to(
+        &self,
+        k: Mat,
+        v: &Mat,
+        ge: &Mat,
+        target: f64,
+        half: f64,
+    ) -> Option<Point> {
         let p0 = self.ctx.point(k.clone())?;
         let e0 = p0.excess - target;
         if e0.abs() <= half {

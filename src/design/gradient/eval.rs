@@ -208,6 +208,18 @@ impl<'a> Context<'a> {
     /// The Hessian of `phi_mu` applied to `d` (four Lyapunov solves with the stored
     /// factorisations): the directional derivatives of `W_eps`, `L`, `P~` and `S` along `d`.
     pub(super) fn hess_vec(&self, it: &Iterate, d: &Mat, mu: f64) -> Result<Mat, LinalgError> {
+        let mut hd = -self.hess_ln_t(it, d)?;
+        let g = self.lambda - it.p.excess;
+        if mu > 0.0 && g.is_finite() {
+            let de = it.ge.dot(d);
+            hd += self.hess_excess(it, d)? * (mu / g) + &it.ge * (mu * de / (g * g));
+        }
+        Ok(hd)
+    }
+
+    /// The Hessian of `ln T` applied to `d` (two Lyapunov solves with the stored
+    /// factorisations: the directional derivatives of `W_eps` and `L`).
+    pub(super) fn hess_ln_t(&self, it: &Iterate, d: &Mat) -> Result<Mat, LinalgError> {
         let pr = self.problem;
         let p = &it.p;
         let bd = &pr.b * d;
@@ -230,32 +242,33 @@ impl<'a> Context<'a> {
             .x;
         let dgt = (&bt * (&dw * &it.l + &p.w * &dl)) * -2.0;
         let dt = it.gt.dot(d);
-        let dglt = dgt / p.t - &it.gt * (dt / (p.t * p.t));
-        let mut hd = -dglt;
-        let g = self.lambda - p.excess;
-        if mu > 0.0 && g.is_finite() {
-            let kt = &p.k - self.k_star;
-            // dP~: M'dP~ + dP~ M + (BD)'P~ + P~ BD + D'R K~ + K~'R D = 0.
-            let pbd = &p.pt * &bd;
-            let drk = d.transpose() * &pr.r * &kt;
-            let dpt = p
-                .adj
-                .solve(&linalg::symmetrize(
-                    &(&pbd + pbd.transpose() + &drk + drk.transpose()),
-                ))?
-                .x;
-            // dS: M dS + dS M' + BD S + S (BD)' = 0.
-            let bds = &bd * &it.s;
-            let ds = p
-                .fwd
-                .solve(&linalg::symmetrize(&(&bds + bds.transpose())))?
-                .x;
-            let dge =
-                (&pr.r * d + &bt * &dpt) * &it.s * 2.0 + (&pr.r * &kt + &bt * &p.pt) * &ds * 2.0;
-            let de = it.ge.dot(d);
-            hd += dge * (mu / g) + &it.ge * (mu * de / (g * g));
-        }
-        Ok(hd)
+        Ok(dgt / p.t - &it.gt * (dt / (p.t * p.t)))
+    }
+
+    /// The Hessian of the excess `E` applied to `d` (two Lyapunov solves with the stored
+    /// factorisations: the directional derivatives of `P~` and `S`).
+    pub(super) fn hess_excess(&self, it: &Iterate, d: &Mat) -> Result<Mat, LinalgError> {
+        let pr = self.problem;
+        let p = &it.p;
+        let bd = &pr.b * d;
+        let bt = pr.b.transpose();
+        let kt = &p.k - self.k_star;
+        // dP~: M'dP~ + dP~ M + (BD)'P~ + P~ BD + D'R K~ + K~'R D = 0.
+        let pbd = &p.pt * &bd;
+        let drk = d.transpose() * &pr.r * &kt;
+        let dpt = p
+            .adj
+            .solve(&linalg::symmetrize(
+                &(&pbd + pbd.transpose() + &drk + drk.transpose()),
+            ))?
+            .x;
+        // dS: M dS + dS M' + BD S + S (BD)' = 0.
+        let bds = &bd * &it.s;
+        let ds = p
+            .fwd
+            .solve(&linalg::symmetrize(&(&bds + bds.transpose())))?
+            .x;
+        Ok((&pr.r * d + &bt * &dpt) * &it.s * 2.0 + (&pr.r * &kt + &bt * &p.pt) * &ds * 2.0)
     }
 
     /// `max(||K||_F, ||K*||_F)` (1 when both vanish): the scale of the KKT measure.

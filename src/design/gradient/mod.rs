@@ -75,15 +75,28 @@
 //! short by the caller or its budget, and
 //! [`Status::Stalled`] if not. In every case the best feasible gain found is returned.
 //!
+//! **Newton polish.** The stages end on these problems with a KKT measure of 1e-4 to 1 (the
+//! Hessian's eigenvalues have both signs and span ~12 decades). For gains with at most
+//! [`GradientSettings::polish_max_entries`] entries the best result is then polished by
+//! trust-region SQP steps with the exact Hessian of the Lagrangian, formed column by column
+//! and eigendecomposed (`polish`): on `examples/random` at n = 20 the KKT measure goes from
+//! 0.7 to 2e-9 in five steps, at n = 40 from 2.1 to 1e-9 in 35 (T 143428 and 182198, each at
+//! least the stages' value). The polish is skipped when a start was cut short by the caller, the
+//! clock or the iteration limit, and its result is kept only when it lowers the KKT measure
+//! without lowering `T`.
+//!
 //! **Layout.** [`eval`]: the evaluation of a gain (`T`, `E`, gradients, Hessian products, KKT
 //! measure); [`lbfgs`]: the primal-dual L-BFGS barrier stages; [`newton`]: the trust-region
 //! Newton–CG barrier stages; [`boundary`]: the active-set boundary phase and the final boundary
-//! search; this module: settings, the starts and [`solve`].
+//! search; `polish`: the Newton polish; this module: settings, the starts and [`solve`].
 
 mod boundary;
 mod eval;
 mod lbfgs;
 mod newton;
+mod polish;
+
+pub use polish::{POLISH_ITERATIONS, POLISH_MAX_ENTRIES};
 
 use super::{
     CancelToken, DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status,
@@ -187,6 +200,10 @@ pub struct GradientSettings {
     pub inner: InnerSolver,
     /// Maximum CG iterations (Hessian products) per trust-region Newton step.
     pub cg_iterations: usize,
+    /// Polish the best result by Newton steps with the exact Hessian (`polish.rs`) when the
+    /// gain has at most this many entries `m n` and the KKT measure is above the tolerance
+    /// (0: never). Default [`POLISH_MAX_ENTRIES`].
+    pub polish_max_entries: usize,
     /// Precondition L-BFGS with the excess metric at `K*` (`dK -> R^-1 dK Z*^-1`, Lemma 1).
     pub precondition: bool,
     /// Record [`IterationRecord`]s: each start's starting point, its first [`HISTORY_DENSE`]
@@ -223,6 +240,7 @@ impl Default for GradientSettings {
             stall_iterations: 5,
             inner: InnerSolver::Auto,
             cg_iterations: 50,
+            polish_max_entries: POLISH_MAX_ENTRIES,
             precondition: true,
             record_history: true,
             cancel: None,
@@ -602,6 +620,30 @@ pub fn solve(
         run.record(&out.best.p);
         if let Some(h) = run.history.last_mut() {
             h.iteration = offset;
+        }
+    }
+    // Newton polish (exact Hessian, `polish.rs`) when the stationarity measure is still above
+    // the tolerance and no start was cut short by the caller, the clock or the iteration limit.
+    let (_, kkt0) = ctx.kkt(&out.best);
+    let cut_short = stops
+        .iter()
+        .any(|s| matches!(s, Stop::TimeLimit | Stop::Cancelled | Stop::MaxIterations));
+    if kkt0 > settings.tolerance && !cut_short && out.best.p.k.len() <= settings.polish_max_entries
+    {
+        let polished = run.polish(out.best.clone());
+        let (_, kkt1) = ctx.kkt(&polished.x);
+        let kept = kkt1 < kkt0 && polished.x.p.t >= out.best.p.t * (1.0 - 1e-9);
+        run.notes.push(format!(
+            "Newton polish: {} of {} steps accepted, KKT stationarity {kkt0:.2e} -> {kkt1:.2e}{}",
+            polished.accepted,
+            polished.steps,
+            if kept { "" } else { " (not kept)" }
+        ));
+        if let Some(stop) = polished.stop {
+            stops.push(stop);
+        }
+        if kept {
+            out.best = polished.x;
         }
     }
     let (nu, kkt) = ctx.kkt(&out.best);
