@@ -751,3 +751,33 @@ fn care_cost_error_bound_covers_an_ill_conditioned_cost() {
     );
     assert!(bound >= actual, "bound {bound:e} < actual error {actual:e}");
 }
+
+/// `dare_cross` returned a gain that is not `(R + B'XB)^-1 (B'XA + S')` for its own `X`
+/// (`discrete/dare_cross_indefinite_weight`): `A = [[-2.3e-156, 1], [1, 1]]`, `B = [1; 1]`,
+/// `Q = I`, `R = 1`, `S = [1; 1]`, so that `[Q S; S' R]` is indefinite. Its `X =
+/// [[1, -1], [-1, 4e-16]]` makes `R + B'XB = 1 - 1 - 1 + 1 + 4e-16` vanish to rounding, and the
+/// gain `[0.5, 1]` was the quotient of two rounding errors (the recomputation gave `[0, 1]`).
+/// A solution whose `R + B'XB` is singular to working precision is now an error.
+#[test]
+fn dare_cross_with_singular_r_plus_bxb_is_an_error() {
+    let one = 1.0000000000000002;
+    let a = mat(&[&[-2.303133705866458e-156, one], &[one, one]]);
+    let b = mat(&[&[one], &[one]]);
+    let q = Mat::identity(2, 2) * one;
+    let r = mat(&[&[one]]);
+    let s = b.clone();
+    match linalg::dare_cross(&a, &b, &q, &r, &s) {
+        Ok(d) => {
+            // Only a gain consistent with its solution may come back.
+            let rx = &r + b.transpose() * &d.x * &b;
+            let g = rx.clone().try_inverse().expect("nonsingular")
+                * (b.transpose() * &d.x * &a + s.transpose());
+            assert!(
+                (&g - &d.gain).norm() <= 1e-10 * g.norm(),
+                "gain {} vs {g}",
+                d.gain
+            );
+        }
+        Err(e) => assert!(e.to_string().contains("R + B'XB is singular"), "{e}"),
+    }
+}

@@ -671,18 +671,31 @@ fn check_dual(
         (linalg::symmetrize(&(kt.transpose() * &p.r * &kt)), false),
     ];
     let j_error = care_cost_error(p, nominal);
+    // `||Omega_K^-1|| = ||Omega_K^-1(I)||` of the closed loop's Lyapunov operator (a positive
+    // map attains its norm at the identity), for the forward error of each recomputation.
+    let omega_inv = linalg::lyap_adjoint(&m, &Mat::identity(p.n(), p.n()))
+        .map_or(f64::INFINITY, |y| y.x.norm());
     for (rhs, subtract) in excesses {
         let Ok(pk) = linalg::lyap_adjoint(&m, &rhs) else {
             continue;
         };
         let cond = 2.0 * m.norm() * pk.x.norm() / rhs.norm();
-        let j_err = if subtract { j_error } else { 0.0 };
+        // First-order bound on the error of tr(X V): a backward-stable solve leaves a residual
+        // of about eps (2 ||M|| ||X|| + ||rhs||), which Omega_K^-1 maps to X
+        // (`solvers/dual_excess_lyapunov_forward_error`: `K ~ 1e12` with nearly parallel rows,
+        // condition estimate 2, the recomputed excess off by 4e-4 against 60 digits).
+        let x_error = p.v.trace().abs()
+            * omega_inv
+            * 16.0
+            * f64::EPSILON
+            * (2.0 * m.norm() * pk.x.norm() + rhs.norm());
+        let error = x_error + if subtract { j_error } else { 0.0 };
         excess_within_budget(
             &pk.x,
             pk.residual,
             cond,
             subtract,
-            j_err,
+            error,
             p,
             nominal,
             lambda,
@@ -727,15 +740,15 @@ pub fn care_cost_error(p: &Problem, nominal: &lqr::Lqr) -> f64 {
 /// Assert that the excess recomputed from `x` (the cost matrix `P_K` when `subtract`, so the
 /// excess is `tr(P_K V) - J*`; else Lemma 1's `P~`, the excess `tr(P~ V)`) is within `lambda`,
 /// when the solve that produced `x` (residual `residual`, condition estimate `cond`) is
-/// trustworthy and the error `j_error` of the `J*` it subtracts ([`care_cost_error`]) is
-/// below a tenth of the allowed slack.
+/// trustworthy and the bound `error` on the recomputation's error (of `tr(X V)`, and of the `J*`
+/// it subtracts, [`care_cost_error`]) is below a tenth of the allowed slack.
 #[allow(clippy::too_many_arguments)]
 fn excess_within_budget(
     x: &Mat,
     residual: f64,
     cond: f64,
     subtract: bool,
-    j_error: f64,
+    error: f64,
     p: &Problem,
     nominal: &lqr::Lqr,
     lambda: f64,
@@ -758,7 +771,7 @@ fn excess_within_budget(
     } else {
         return;
     };
-    if excess.is_finite() && j_error <= 0.1 * slack {
+    if excess.is_finite() && error <= 0.1 * slack {
         assert!(
             excess <= lambda + slack,
             "converged {what}design violates the constraint: excess {excess:e} > lambda \

@@ -448,7 +448,14 @@ impl Bounds {
             return f64::INFINITY;
         }
         let (c, q) = (self.lemma1_c(), self.lemma1_q());
-        let lambda_p = q * x * x / (1.0 + 2.0 * c * x);
+        // `q x^2` alone can overflow where the quotient does not (`q ~ 1e300` from weights at
+        // 1e-300: fuzz regression `sweep_bounds/lambda_of_f_overflow`): divide first, and
+        // multiply in the order that stays finite.
+        let t = x / (1.0 + 2.0 * c * x);
+        let lambda_p = [q * t * x, q * (t * x), (q * t) * x, t * (q * x)]
+            .into_iter()
+            .find(|v| v.is_finite())
+            .unwrap_or(f64::INFINITY);
         match &self.discrete {
             // f = min(f_s, f_p) >= x exactly when lambda is at least both inverses.
             Some(d) => lambda_p.max(x * x * d.min_eig_v * d.min_eig_rhat),

@@ -596,6 +596,18 @@ fn refine_and_certify(
             reason: "the computed solution is not finite".into(),
         });
     }
+    // The gain solves with `R + B'XB`: singular to working precision (an indefinite
+    // `[Q S; S' R]` can make it so), the gain is rounding noise however small the residual
+    // looks (fuzz regression `discrete/dare_cross_indefinite_weight`: `R + B'XB = 4e-16`).
+    if b.ncols() > 0 {
+        let rx_scale = r.norm() + b.norm_squared() * x.norm();
+        let rx_min = super::sym_eigenvalues(&ev.rx)
+            .iter()
+            .fold(f64::INFINITY, |m, v| m.min(v.abs()));
+        if !(rx_min > 1e-12 * rx_scale) {
+            return Err(singular_rx());
+        }
+    }
     let spectral_radius = match super::closed_loop_eigenvalues(&ev.m) {
         Some(e) => e.iter().map(|&(re, im)| re.hypot(im)).fold(0.0, f64::max),
         None => f64::INFINITY,
