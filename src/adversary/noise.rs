@@ -71,18 +71,16 @@ impl SinusoidNoise {
         magnitude: f64,
         seed: u64,
     ) -> Result<Self, NoiseError> {
-        if !(max_freq_hz.is_finite() && max_freq_hz > 0.0) {
-            return Err(NoiseError::InvalidSetting {
-                what: "noise max_freq_hz",
-                value: max_freq_hz,
-            });
-        }
-        if !magnitude.is_finite() {
-            return Err(NoiseError::InvalidSetting {
-                what: "noise magnitude",
-                value: magnitude,
-            });
-        }
+        let valid = |what, value, ok: bool| {
+            ok.then_some(())
+                .ok_or(NoiseError::InvalidSetting { what, value })
+        };
+        valid(
+            "noise max_freq_hz",
+            max_freq_hz,
+            max_freq_hz.is_finite() && max_freq_hz > 0.0,
+        )?;
+        valid("noise magnitude", magnitude, magnitude.is_finite())?;
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let mut frequencies = Vec::with_capacity(p);
         let mut phases = Vec::with_capacity(p);

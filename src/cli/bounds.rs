@@ -47,6 +47,20 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("not finite (lambda >= lambda*)".to_string(), table::num)
 }
 
+/// Several numbers, comma-separated.
+fn nums(values: &[f64]) -> String {
+    values
+        .iter()
+        .map(|v| table::num(*v))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `value` with a related constant `name = other` in parentheses.
+fn with(value: String, name: &str, other: f64) -> String {
+    format!("{value} ({name} = {})", table::num(other))
+}
+
 /// Tables for a bounds report.
 pub fn report_text(r: &BoundsReport) -> String {
     let c = &r.constants;
@@ -62,32 +76,24 @@ pub fn report_text(r: &BoundsReport) -> String {
         ("Lemma 1: f(lambda) >= ||K - K*||", table::num(a.f)),
         (
             "Theorem 2.1: J_1 = tr(WV) >=",
-            format!(
-                "{} (J_1(0) = {})",
-                table::num(a.trace_lower_bound),
-                table::num(c.j1_0)
-            ),
+            with(table::num(a.trace_lower_bound), "J_1(0)", c.j1_0),
         ),
         (
             "Theorem 2.2: T = tr(W_eps^-1 V^-1) <=",
-            format!(
-                "{} (T(0) = {})",
-                opt(a.trace_inverse_upper_bound),
-                table::num(c.t0)
-            ),
+            with(opt(a.trace_inverse_upper_bound), "T(0)", c.t0),
         ),
         ("Proposition 1: T <=", table::num(a.proposition1_bound)),
         (
             "Theorem 2.2 finite for lambda <",
-            format!(
-                "lambda* = {} (f* = {})",
-                table::num(c.lambda_star),
-                table::num(c.f_star)
+            with(
+                format!("lambda* = {}", table::num(c.lambda_star)),
+                "f*",
+                c.f_star,
             ),
         ),
         (
             "Theorem 2.2 a(lambda), b(lambda)",
-            format!("{}, {}", table::num(a.theorem2_a), table::num(a.theorem2_b)),
+            nums(&[a.theorem2_a, a.theorem2_b]),
         ),
     ]));
     out.push_str("Constants:\n");
@@ -101,22 +107,13 @@ pub fn report_text(r: &BoundsReport) -> String {
         ("lambda_min(R)", table::num(c.min_eig_r)),
         (
             "||V||, ||V^-1||, kappa(V)",
-            format!(
-                "{}, {}, {}",
-                table::num(c.norm_v),
-                table::num(c.norm_vinv),
-                table::num(c.kappa_v)
-            ),
+            nums(&[c.norm_v, c.norm_vinv, c.kappa_v]),
         ),
         ("tr(V^-1)", table::num(c.trace_vinv)),
         ("||A + BK*||", table::num(c.norm_closed_loop_star)),
         (
             "tr(W_eps^0), tr((W_eps^0)^-1)",
-            format!(
-                "{}, {}",
-                table::num(c.trace_weps0),
-                table::num(c.trace_weps0_inv)
-            ),
+            nums(&[c.trace_weps0, c.trace_weps0_inv]),
         ),
         (
             if c.discrete.is_some() {
@@ -124,11 +121,7 @@ pub fn report_text(r: &BoundsReport) -> String {
             } else {
                 "alpha (a = alpha f), beta (b = 1 - beta f)"
             },
-            format!(
-                "{}, {}",
-                table::num(c.theorem2_alpha),
-                table::num(c.theorem2_beta)
-            ),
+            nums(&[c.theorem2_alpha, c.theorem2_beta]),
         ),
         ("Lyapunov residual", format!("{:.2e}", c.lyapunov_residual)),
         ("Riccati residual", format!("{:.2e}", r.riccati_residual)),

@@ -134,7 +134,7 @@ pub fn report_text(r: &CertifyReport) -> String {
     for i in INEQUALITIES {
         out.push_str(&format!("  {i}\n"));
     }
-    let header: Vec<String> = [
+    let header = [
         "rows",
         "tr(WV)",
         "<= C",
@@ -142,10 +142,7 @@ pub fn report_text(r: &CertifyReport) -> String {
         ">= C",
         "tr(W_eps^-1 V^-1)",
         ">= C",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    ];
     let mut rows = vec![vec![
         format!("{} (C)", rows_text(&c.superset.rows)),
         table::num(c.superset.trace_wv),

@@ -23,29 +23,40 @@ pub struct Args {
     pub json: bool,
 }
 
-/// JSON output of `advobs lqr`.
+/// JSON output of `advobs lqr`: the metrics of `K*` (on a sparse problem, `M` =
+/// [`LowRankMetrics`]: the same keys, dense-only quantities `null`, the low-rank evidence under
+/// `evidence.low_rank`).
 #[derive(Debug, Serialize)]
-pub struct LqrReport {
+pub struct LqrReport<M = GainMetrics> {
     /// Problem name.
     pub name: Option<String>,
     /// `certified` or `not_certified`.
     pub status: Certification,
     /// The metrics of `K*`.
     #[serde(flatten)]
-    pub metrics: GainMetrics,
+    pub metrics: M,
 }
 
-/// JSON output of `advobs lqr` on a sparse problem: the keys of [`LqrReport`] (dense-only
-/// quantities `null`, the low-rank evidence under `evidence.low_rank`).
-#[derive(Debug, Serialize)]
-pub struct LowRankLqrReport {
-    /// Problem name.
-    pub name: Option<String>,
-    /// `certified` or `not_certified`.
-    pub status: Certification,
-    /// The metrics of `K*`.
-    #[serde(flatten)]
-    pub metrics: LowRankMetrics,
+/// JSON output of `advobs lqr` on a sparse problem.
+pub type LowRankLqrReport = LqrReport<LowRankMetrics>;
+
+/// Print a nominal design: its JSON report, or the `heading`, the tables `text` of its metrics
+/// and the status line (`failed`: what failed when it is not certified).
+fn print_nominal<M: Serialize>(
+    json: bool,
+    report: LqrReport<M>,
+    heading: String,
+    text: fn(&M) -> String,
+    failed: &str,
+) -> Result<(), CliError> {
+    if json {
+        println!("{}", to_json(&report)?);
+    } else {
+        println!("{heading}");
+        print!("{}", text(&report.metrics));
+        common::print_status(report.status.is_certified(), "", failed);
+    }
+    Ok(())
 }
 
 /// Largest `n` for which the sparse tables print `K` in full.
@@ -110,17 +121,14 @@ pub fn low_rank_metrics_text(m: &LowRankMetrics) -> String {
         ("cost P (LR-ADI)", Some(&lr.cost_lyapunov)),
         ("Gramian W (LR-ADI)", lr.gramian_lyapunov.as_ref()),
     ];
-    let header: Vec<String> = [
+    let header = [
         "low-rank solve",
         "residual",
         "rank",
         "iterations",
         "shifts",
         "seconds",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    ];
     let rows: Vec<Vec<String>> = solves
         .iter()
         .filter_map(|(name, e)| {
@@ -213,24 +221,20 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
             let m = crate::design::lowrank::lqr_sparse(&sp.problem)
                 .map_err(|e| CliError::Failed(format!("{}: {e}", args.file.display())))?;
             let verdict = crate::verdict::Verdict::from_reasons(m.evidence.check());
-            if args.json {
-                let report = LowRankLqrReport {
-                    name: sp.name.clone(),
-                    status: verdict.certification(),
-                    metrics: m,
-                };
-                println!("{}", to_json(&report)?);
-            } else {
-                let title = sp.name.as_deref().unwrap_or("problem");
-                println!(
-                    "Nominal LQR design for {title} (sparse, low-rank: n = {}, m = {}, p = {})",
-                    sp.problem.n(),
-                    sp.problem.m(),
-                    sp.problem.p()
-                );
-                print!("{}", low_rank_metrics_text(&m));
-                common::print_status(verdict.is_certified(), "", "residual check failed");
-            }
+            let heading = format!(
+                "Nominal LQR design for {} (sparse, low-rank: n = {}, m = {}, p = {})",
+                sp.name.as_deref().unwrap_or("problem"),
+                sp.problem.n(),
+                sp.problem.m(),
+                sp.problem.p()
+            );
+            let report = LqrReport {
+                name: sp.name.clone(),
+                status: verdict.certification(),
+                metrics: m,
+            };
+            let text = low_rank_metrics_text;
+            print_nominal(args.json, report, heading, text, "residual check failed")?;
             return Ok(Outcome::of(&verdict));
         }
     };
@@ -245,32 +249,24 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
     let nominal = common::nominal_of(&problem, &args.file)?;
     let m = metrics::evaluate(&problem, &nominal, &nominal.k, epsilon)
         .map_err(|e| CliError::Failed(format!("evaluating K*: {e}")))?;
-    let ok = m.evidence.verdict().is_certified();
-    if args.json {
-        let report = LqrReport {
-            name: problem.name.clone(),
-            status: m.evidence.verdict().certification(),
-            metrics: m,
-        };
-        println!("{}", to_json(&report)?);
-    } else {
-        let title = problem.name.as_deref().unwrap_or("problem");
-        println!(
-            "Nominal {} design for {title} (n = {}, m = {}, p = {}; {})",
-            if problem.is_discrete() { "DLQR" } else { "LQR" },
-            problem.n(),
-            problem.m(),
-            problem.p(),
-            problem.time_domain.describe()
-        );
-        print!("{}", metrics_text(&m));
-        common::print_status(ok, "", "residual or stability check failed");
-    }
-    Ok(if ok {
-        Outcome::Certified
-    } else {
-        Outcome::NotCertified
-    })
+    let verdict = m.evidence.verdict();
+    let heading = format!(
+        "Nominal {} design for {} (n = {}, m = {}, p = {}; {})",
+        if problem.is_discrete() { "DLQR" } else { "LQR" },
+        problem.name.as_deref().unwrap_or("problem"),
+        problem.n(),
+        problem.m(),
+        problem.p(),
+        problem.time_domain.describe()
+    );
+    let report = LqrReport {
+        name: problem.name.clone(),
+        status: verdict.certification(),
+        metrics: m,
+    };
+    let failed = "residual or stability check failed";
+    print_nominal(args.json, report, heading, metrics_text, failed)?;
+    Ok(Outcome::of(&verdict))
 }
 
 /// The `Performance:` table: `J_s(K)`, `J*` and the excess.

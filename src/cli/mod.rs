@@ -36,39 +36,29 @@ pub struct Cli {
     pub command: Command,
 }
 
-/// The subcommands.
+/// The subcommands (each shows the exit codes after its help: [`main`] adds them).
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Nominal LQR design K*, P*, J* and the adversary's metrics at K*.
-    #[command(after_help = EXIT_CODES)]
     Lqr(lqr::Args),
     /// Solve Problem 1 (--objective trace) or Problem 2 (--objective trace-inverse).
-    #[command(after_help = EXIT_CODES)]
     Design(design::Args),
     /// The lower bounds of Section III (Lemma 1, Theorem 2, Proposition 1) at a given lambda.
-    #[command(after_help = EXIT_CODES)]
     Bounds(bounds::Args),
     /// Solve Problems 1 and 2 over a range of lambda, with tables and figures (Figures 1, 2).
-    #[command(after_help = EXIT_CODES)]
     Sweep(sweep::Args),
     /// Proposition 3: certify a gain against every subset of the adversary's sensors.
-    #[command(after_help = EXIT_CODES)]
     Certify(certify::Args),
     /// Simulate the closed loop and the adversary's Luenberger observer (Figure 4).
-    #[command(after_help = EXIT_CODES)]
     Simulate(simulate::Args),
     /// Compare K*, Algorithm 1 and Algorithm 2 under the same noise (Figure 4, three rows).
-    #[command(after_help = EXIT_CODES)]
     Compare(compare::Args),
     /// Reproduce every numerical result of the paper into a report.
-    #[command(after_help = EXIT_CODES)]
     Reproduce(reproduce::Args),
     /// Zero-order-hold discretisation of a continuous problem (exact matrix exponential; the
     /// sampled-data weights Q_d, N_d, R_d by Van Loan's integral), written as a problem file.
-    #[command(after_help = EXIT_CODES)]
     C2d(c2d::Args),
     /// Write a generated sparse benchmark model (heat2d, network) as a problem file.
-    #[command(after_help = EXIT_CODES)]
     Generate(generate::Args),
 }
 
@@ -141,9 +131,10 @@ pub fn main() -> ExitCode {
     // it reaches the flag's own range check instead of clap's "unexpected argument". Real-valued
     // flags take any hyphenated token (clap's number test rejects `-1e-4`); the float parser
     // then names a non-number.
+    // Every subcommand's help ends with the exit codes.
     let real = clap::builder::ValueParser::from(clap::value_parser!(f64)).type_id();
     let command = Cli::command().mut_subcommands(|sub| {
-        sub.mut_args(|arg| {
+        sub.after_help(EXIT_CODES).mut_args(|arg| {
             if !arg.get_action().takes_values() {
                 arg
             } else if arg.get_value_parser().type_id() == real {

@@ -90,7 +90,7 @@ fn opt_num(v: Option<f64>) -> String {
 
 /// The sweep's table.
 pub fn report_text(r: &SweepReport) -> String {
-    let header: Vec<String> = [
+    let header = [
         "lambda",
         "J_1",
         "bound 1",
@@ -99,10 +99,7 @@ pub fn report_text(r: &SweepReport) -> String {
         "Prop 1",
         "f",
         "status",
-    ]
-    .iter()
-    .map(|s| s.to_string())
-    .collect();
+    ];
     let rows: Vec<Vec<String>> = r
         .points
         .iter()

@@ -32,6 +32,52 @@ fn inverse_of(p: &SweepPoint) -> Option<&ObjectiveOutcome> {
     p.trace_inverse.as_ref()
 }
 
+/// A curve `(lambda, bound(lambda))` over `grid` (a bound of Section III), drawn `line` in
+/// `color`.
+fn bound_curve(
+    label: &str,
+    grid: &[f64],
+    bound: impl Fn(f64) -> f64,
+    line: Line,
+    color: Rgb,
+) -> Series {
+    Series::line(label, grid.iter().map(|&l| (l, bound(l))).collect())
+        .with_line(line)
+        .with_color(color)
+}
+
+/// The vertical line at `lambda*` (Theorem 2.2) when it lies in `[lo, hi]`.
+fn lambda_star_line(
+    lambda_star: f64,
+    (lo, hi): (f64, f64),
+    label: String,
+    color: Rgb,
+) -> Option<VLine> {
+    (lambda_star >= lo && lambda_star <= hi).then_some(VLine {
+        x: lambda_star,
+        label,
+        color,
+    })
+}
+
+/// Markers of the points whose design ended with `status` (legend `"{what} (n of N)"`).
+fn status_markers(
+    what: &str,
+    points: Vec<(f64, f64)>,
+    total: usize,
+    marker: Marker,
+    color: Rgb,
+) -> Option<Series> {
+    (!points.is_empty()).then(|| {
+        Series::markers(
+            format!("{what} ({} of {total})", points.len()),
+            points,
+            marker,
+        )
+        .with_color(color)
+    })
+}
+
 /// Figure 1: the values of Problems 1 and 2 and their bounds against lambda.
 pub fn tradeoff_figure(report: &SweepReport) -> Figure {
     let pts = &report.points;
@@ -40,77 +86,61 @@ pub fn tradeoff_figure(report: &SweepReport) -> Figure {
     let grid = dense_grid(lo, hi, 200);
     let b = &report.constants;
     let mut panels = Vec::new();
-    let failed_series = |sel: &dyn Fn(&SweepPoint) -> Option<&ObjectiveOutcome>| {
-        let failed: Vec<(f64, f64)> = pts
+    // The objective's values as a line (a failed point breaks the line, NaN, rather than being
+    // bridged), and markers on the points not certified (at their value) and failed (at the
+    // bottom).
+    let with_values = |label: String,
+                       value: fn(&SweepPoint) -> Option<f64>,
+                       sel: fn(&SweepPoint) -> Option<&ObjectiveOutcome>| {
+        let data = pts
             .iter()
-            .filter(|p| sel(p).is_some_and(|o| o.status == Certification::Failed))
-            .map(|p| (p.lambda, 0.0))
+            .map(|p| (p.lambda, value(p).unwrap_or(f64::NAN)))
             .collect();
-        (!failed.is_empty()).then(|| {
-            Series::markers(
-                format!("design failed ({} of {})", failed.len(), pts.len()),
-                failed,
-                Marker::Cross,
-            )
-            .with_color(C_FAIL)
-            .at_bottom()
-        })
-    };
-    let not_certified = |sel: &dyn Fn(&SweepPoint) -> Option<&ObjectiveOutcome>| {
-        let bad: Vec<(f64, f64)> = pts
-            .iter()
-            .filter_map(|p| {
-                sel(p)
-                    .filter(|o| o.status == Certification::NotCertified)
-                    .and_then(|o| o.value.map(|v| (p.lambda, v)))
-            })
+        let line = Series::line(label, data)
+            .with_marker(Marker::Circle)
+            .with_color(C_DATA);
+        let with = |status| {
+            pts.iter()
+                .filter_map(move |p| sel(p).filter(|o| o.status == status).map(|o| (p, o)))
+        };
+        let bad = with(Certification::NotCertified)
+            .filter_map(|(p, o)| o.value.map(|v| (p.lambda, v)))
             .collect();
-        (!bad.is_empty()).then(|| {
-            Series::markers(
-                format!("not certified ({} of {})", bad.len(), pts.len()),
-                bad,
-                Marker::OpenCircle,
-            )
-            .with_color(C_WARN)
-        })
+        let failed = with(Certification::Failed)
+            .map(|(p, _)| (p.lambda, 0.0))
+            .collect();
+        let bad = status_markers("not certified", bad, pts.len(), Marker::OpenCircle, C_WARN);
+        let failed = status_markers("design failed", failed, pts.len(), Marker::Cross, C_FAIL)
+            .map(Series::at_bottom);
+        let flagged: Vec<Series> = [bad, failed].into_iter().flatten().collect();
+        (line, flagged)
     };
     if let Some(m) = report.trace_method {
-        let sel = trace_of;
-        // A failed point breaks the line (NaN) rather than being bridged.
-        let data: Vec<(f64, f64)> = pts
-            .iter()
-            .map(|p| (p.lambda, p.j1.unwrap_or(f64::NAN)))
-            .collect();
+        let (line, flagged) = with_values(
+            format!("J₁(λ) ({})", format::method_label(m)),
+            |p| p.j1,
+            trace_of,
+        );
         let mut panel = Panel::new("Problem 1: min tr(WV)", "trade-off λ", "J₁(λ) = min tr(WV)")
             .log_axes(true, false)
             .with_legend(LegendPosition::UpperRight)
-            .with_series(
-                Series::line(format!("J₁(λ) ({})", format::method_label(m)), data)
-                    .with_marker(Marker::Circle)
-                    .with_color(C_DATA),
-            )
-            .with_series(
-                Series::line(
-                    "Theorem 2.1 lower bound",
-                    grid.iter().map(|&l| (l, b.trace_lower_bound(l))).collect(),
-                )
-                .with_line(Line::Dashed)
-                .with_color(C_BOUND),
-            );
-        if let Some(s) = not_certified(&sel) {
-            panel = panel.with_series(s);
-        }
-        if let Some(s) = failed_series(&sel) {
-            panel = panel.with_series(s);
-        }
+            .with_series(line)
+            .with_series(bound_curve(
+                "Theorem 2.1 lower bound",
+                &grid,
+                |l| b.trace_lower_bound(l),
+                Line::Dashed,
+                C_BOUND,
+            ));
+        panel = panel.with_all(flagged);
         panels.push(panel);
     }
     if let Some(m) = report.trace_inverse_method {
-        let sel = inverse_of;
-        let data: Vec<(f64, f64)> = pts
-            .iter()
-            .map(|p| (p.lambda, p.t.unwrap_or(f64::NAN)))
-            .collect();
+        let (line, flagged) = with_values(
+            format!("T(λ) ({})", format::method_label(m)),
+            |p| p.t,
+            inverse_of,
+        );
         let mut panel = Panel::new(
             "Problem 2: max T = tr(W_ε⁻¹V⁻¹) = −J₂",
             "trade-off λ",
@@ -119,42 +149,26 @@ pub fn tradeoff_figure(report: &SweepReport) -> Figure {
         .log_axes(true, true)
         .with_legend(LegendPosition::UpperLeft)
         .with_headroom(0.45)
-        .with_series(
-            Series::line(format!("T(λ) ({})", format::method_label(m)), data)
-                .with_marker(Marker::Circle)
-                .with_color(C_DATA),
-        )
-        .with_series(
-            Series::line(
-                "Theorem 2.2 upper bound (λ < λ*)",
-                grid.iter()
-                    .map(|&l| (l, b.trace_inverse_upper_bound(l).unwrap_or(f64::NAN)))
-                    .collect(),
-            )
-            .with_line(Line::Dashed)
-            .with_color(C_BOUND),
-        )
-        .with_series(
-            Series::line(
-                "Proposition 1 upper bound",
-                grid.iter().map(|&l| (l, b.proposition1_bound(l))).collect(),
-            )
-            .with_line(Line::Dotted)
-            .with_color(C_PROP),
-        );
-        if b.lambda_star >= lo && b.lambda_star <= hi {
-            panel.vlines.push(VLine {
-                x: b.lambda_star,
-                label: format!("λ* = {}", plot::tick_label(b.lambda_star)),
-                color: C_STAR,
-            });
-        }
-        if let Some(s) = not_certified(&sel) {
-            panel = panel.with_series(s);
-        }
-        if let Some(s) = failed_series(&sel) {
-            panel = panel.with_series(s);
-        }
+        .with_series(line)
+        .with_series(bound_curve(
+            "Theorem 2.2 upper bound (λ < λ*)",
+            &grid,
+            |l| b.trace_inverse_upper_bound(l).unwrap_or(f64::NAN),
+            Line::Dashed,
+            C_BOUND,
+        ))
+        .with_series(bound_curve(
+            "Proposition 1 upper bound",
+            &grid,
+            |l| b.proposition1_bound(l),
+            Line::Dotted,
+            C_PROP,
+        ));
+        let label = format!("λ* = {}", plot::tick_label(b.lambda_star));
+        panel
+            .vlines
+            .extend(lambda_star_line(b.lambda_star, (lo, hi), label, C_STAR));
+        panel = panel.with_all(flagged);
         panels.push(panel);
     }
     let title = format!(
@@ -186,23 +200,21 @@ pub fn f_figure(report: &SweepReport) -> Figure {
         .with_series(
             Series::line("f(λ)", grid.iter().map(|&l| (l, b.f(l))).collect()).with_color(C_DATA),
         )
-        .with_series(
-            Series::line(
-                "√(λ/q): O(√λ) as λ → 0",
-                grid.iter().map(|&l| (l, (l / q).sqrt())).collect(),
-            )
-            .with_line(Line::Dashed)
-            .with_color(C_STAR),
-        );
+        .with_series(bound_curve(
+            "√(λ/q): O(√λ) as λ → 0",
+            &grid,
+            |l| (l / q).sqrt(),
+            Line::Dashed,
+            C_STAR,
+        ));
     if c > 0.0 {
-        panel = panel.with_series(
-            Series::line(
-                "2cλ/q: O(λ) as λ → ∞",
-                grid.iter().map(|&l| (l, 2.0 * c * l / q)).collect(),
-            )
-            .with_line(Line::Dotted)
-            .with_color(C_STAR),
-        );
+        panel = panel.with_series(bound_curve(
+            "2cλ/q: O(λ) as λ → ∞",
+            &grid,
+            |l| 2.0 * c * l / q,
+            Line::Dotted,
+            C_STAR,
+        ));
     }
     let dist = |sel: &dyn Fn(&SweepPoint) -> Option<&ObjectiveOutcome>| -> Vec<(f64, f64)> {
         pts.iter()
@@ -227,13 +239,10 @@ pub fn f_figure(report: &SweepReport) -> Figure {
                 .with_color(C_PROP),
         );
     }
-    if b.lambda_star >= lo_w && b.lambda_star <= hi_w {
-        panel.vlines.push(VLine {
-            x: b.lambda_star,
-            label: format!("λ* = {} (Theorem 2.2)", plot::tick_label(b.lambda_star)),
-            color: C_WARN,
-        });
-    }
+    let label = format!("λ* = {} (Theorem 2.2)", plot::tick_label(b.lambda_star));
+    panel
+        .vlines
+        .extend(lambda_star_line(b.lambda_star, (lo_w, hi_w), label, C_WARN));
     let mut fig = Figure::row(
         Some(format!(
             "{}: the gain-distance bound f(λ) of Lemma 1",

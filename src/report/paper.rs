@@ -64,6 +64,29 @@ pub struct Table {
     pub reference_rows: Vec<usize>,
 }
 
+impl Table {
+    /// A table with the column `header` and the `rows`, no caption and no reference rows.
+    pub fn new<H: Into<String>>(
+        header: impl IntoIterator<Item = H>,
+        rows: Vec<Vec<String>>,
+    ) -> Self {
+        Table {
+            caption: None,
+            header: header.into_iter().map(Into::into).collect(),
+            rows,
+            reference_rows: Vec::new(),
+        }
+    }
+
+    /// The table with `caption` above it.
+    pub fn captioned(self, caption: impl Into<String>) -> Self {
+        Table {
+            caption: Some(caption.into()),
+            ..self
+        }
+    }
+}
+
 /// One checked claim.
 #[derive(Debug, Clone)]
 pub struct Check {

@@ -44,27 +44,26 @@ pub fn key_values(rows: &[(&str, String)]) -> String {
 }
 
 /// A table with a header row; columns right-aligned.
-pub fn grid(header: &[String], rows: &[Vec<String>]) -> String {
+pub fn grid<H: AsRef<str>>(header: &[H], rows: &[Vec<String>]) -> String {
     let ncol = header.len();
-    let mut widths: Vec<usize> = header.iter().map(|h| h.len()).collect();
+    let mut widths: Vec<usize> = header.iter().map(|h| h.as_ref().len()).collect();
     for r in rows {
         for (j, c) in r.iter().enumerate().take(ncol) {
             widths[j] = widths[j].max(c.len());
         }
     }
-    let line = |cells: &[String]| -> String {
+    let line = |cells: &mut dyn Iterator<Item = &str>| -> String {
         let parts: Vec<String> = cells
-            .iter()
             .enumerate()
             .map(|(j, c)| format!("{c:>w$}", w = widths.get(j).copied().unwrap_or(0)))
             .collect();
         format!("  {}\n", parts.join("  "))
     };
-    let mut out = line(header);
+    let mut out = line(&mut header.iter().map(AsRef::as_ref));
     let total: usize = widths.iter().sum::<usize>() + 2 * ncol.saturating_sub(1);
     out.push_str(&format!("  {}\n", "-".repeat(total)));
     for r in rows {
-        out.push_str(&line(r));
+        out.push_str(&line(&mut r.iter().map(String::as_str)));
     }
     out
 }

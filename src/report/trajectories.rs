@@ -169,20 +169,21 @@ pub fn figure4(title: Option<String>, runs: &[Run], zoom_from: Option<f64>) -> F
         };
         let idx = thinned(tr.t.len());
         let color = |s: usize| plot::PALETTE[s % plot::PALETTE.len()];
-        let mut e = Panel::new(
-            format!("{prefix}: estimation errors"),
-            time_label(tr),
-            if tr.sampled {
-                "e_k = x_k − x̂_k"
-            } else {
-                "e(t) = x(t) − x̂(t)"
-            },
-        )
-        .with_legend(LegendPosition::UpperRight);
+        // A panel of this run against time, titled `what`.
+        let panel = |what: String, y_label: String, legend| {
+            Panel::new(format!("{prefix}: {what}"), time_label(tr), y_label).with_legend(legend)
+        };
+        // The label for a sampled run, else the continuous one.
+        let by_domain = |sampled: &str, continuous: &str| {
+            if tr.sampled { sampled } else { continuous }.to_string()
+        };
+        let mut e = panel(
+            "estimation errors".into(),
+            by_domain("e_k = x_k − x̂_k", "e(t) = x(t) − x̂(t)"),
+            LegendPosition::UpperRight,
+        );
         for s in 0..n {
-            for series in signal(label(s), color(s), tr, &idx, |k| tr.error[k][s]) {
-                e = e.with_series(series);
-            }
+            e = e.with_all(signal(label(s), color(s), tr, &idx, |k| tr.error[k][s]));
         }
         // Room above the data for the legend.
         e.y_range = full.map(|(lo, hi)| (lo, hi + 0.25 * (hi - lo)));
@@ -193,39 +194,31 @@ pub fn figure4(title: Option<String>, runs: &[Run], zoom_from: Option<f64>) -> F
             } else {
                 format!("e(t)  (×10{})", superscript(exponent))
             };
-            let mut z = Panel::new(
-                format!("{prefix}: errors for t ≥ {} (zoom)", plot::tick_label(z0)),
-                time_label(tr),
+            let mut z = panel(
+                format!("errors for t ≥ {} (zoom)", plot::tick_label(z0)),
                 y_label,
-            )
-            .with_legend(LegendPosition::UpperRight);
+                LegendPosition::UpperRight,
+            );
             let zk = zoomed(run, z0);
             let keep: Vec<usize> = thinned(zk.len()).into_iter().map(|j| zk[j]).collect();
             for s in 0..n {
-                for series in signal(label(s), color(s), tr, &keep, |k| scale * tr.error[k][s]) {
-                    z = z.with_series(series);
-                }
+                z = z.with_all(signal(label(s), color(s), tr, &keep, |k| {
+                    scale * tr.error[k][s]
+                }));
             }
             z.y_range = zoom.map(|(lo, hi)| (scale * lo, scale * (hi + 0.45 * (hi - lo))));
             z.x_range = Some((z0, t_end));
             panels.push(z);
         }
-        let mut c = Panel::new(
-            format!("{prefix}: running cost"),
-            time_label(tr),
-            if tr.sampled {
-                "Σ_{j<k} x'Qx + 2x'Nu + u'Ru"
-            } else {
-                "∫ x'Qx + u'Ru dt"
-            },
-        )
-        .with_legend(LegendPosition::LowerRight);
-        let cost_label = if tr.sampled { "J_k" } else { "J(t)" };
-        for series in signal(cost_label.into(), plot::PALETTE[7], tr, &idx, |k| {
+        let mut c = panel(
+            "running cost".into(),
+            by_domain("Σ_{j<k} x'Qx + 2x'Nu + u'Ru", "∫ x'Qx + u'Ru dt"),
+            LegendPosition::LowerRight,
+        );
+        let cost_label = by_domain("J_k", "J(t)");
+        c = c.with_all(signal(cost_label, plot::PALETTE[7], tr, &idx, |k| {
             tr.cost[k]
-        }) {
-            c = c.with_series(series);
-        }
+        }));
         c.y_range = cost;
         panels.push(c);
     }
@@ -470,18 +463,20 @@ mod tests {
 
     #[test]
     fn subscripts_and_superscripts() {
-        assert_eq!(subscript(12), "₁₂");
-        assert_eq!(superscript(-3), "⁻³");
-        assert_eq!(superscript(6), "⁶");
+        for (got, want) in [
+            (subscript(12), "₁₂"),
+            (superscript(-3), "⁻³"),
+            (superscript(6), "⁶"),
+        ] {
+            assert_eq!(got, want);
+        }
     }
 
     #[test]
     fn zoom_exponent_is_a_multiple_of_three() {
-        assert_eq!(zoom_exponent(0.02), -3);
-        assert_eq!(zoom_exponent(0.0009), -6);
-        assert_eq!(zoom_exponent(0.5), -3);
-        assert_eq!(zoom_exponent(3.0), 0);
-        assert_eq!(zoom_exponent(0.0), 0);
+        for (x, want) in [(0.02, -3), (0.0009, -6), (0.5, -3), (3.0, 0), (0.0, 0)] {
+            assert_eq!(zoom_exponent(x), want, "zoom_exponent({x})");
+        }
     }
 
     #[test]

@@ -11,16 +11,16 @@
 //! one, `h W_d ~ W`), so it stops at the same relative change.
 
 use super::StageRecord;
+use super::figure4::{AdversaryRuns, run_notes, simulate_gains};
 use super::findings::Finding;
-use crate::adversary::Trajectory;
-use crate::adversary::experiment::{self, ExperimentSpec, GainChoice, Setup};
+use crate::adversary::AdversaryRun;
+use crate::adversary::experiment::{self, ExperimentSpec, RunRecord, Setup};
 use crate::bounds::Bounds;
 use crate::design::{self, DesignResult, DesignSpec, Method, Objective};
 use crate::lqr::{self, Lqr};
 use crate::model::Problem;
 use crate::report::format::sig;
 use crate::report::plot::Figure;
-use crate::report::trajectories;
 use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
@@ -142,44 +142,45 @@ pub struct DiscreteResults {
     pub observer_poles: Vec<f64>,
     /// Samples of each run.
     pub samples: usize,
-    /// The sampled Figure 4 runs: `K*`, Problem 1 (dual), Problem 2 (CCP).
-    pub runs: Vec<SampledRun>,
-    /// The checked findings.
-    pub findings: Vec<Finding>,
-    /// The trajectories (the figure's data; not in the JSON).
-    #[serde(skip)]
-    pub trajectories: Vec<(String, Trajectory)>,
+    /// The sampled Figure 4 runs (`K*`, Problem 1 (dual), Problem 2 (CCP)), the appendix's
+    /// findings checked on them and on the examples, and the runs' trajectories.
+    #[serde(flatten)]
+    pub adversary: AdversaryRuns<SampledRun>,
 }
 
 const TAGS: [&str; 3] = ["nominal", "p1", "p2"];
 
-impl DiscreteResults {
-    fn runs(&self) -> Vec<trajectories::Run<'_>> {
-        self.trajectories
-            .iter()
-            .zip(TAGS)
-            .map(|((label, tr), tag)| trajectories::Run {
-                label,
-                tag,
-                trajectory: tr,
-            })
-            .collect()
+impl SampledRun {
+    /// The summary of a simulated run.
+    fn of(record: &RunRecord, run: &AdversaryRun) -> Self {
+        SampledRun {
+            gain: record.label.clone(),
+            rms_error_second_half: record.summary.rms_error_second_half.clone(),
+            final_cost: record.summary.final_cost,
+            observer_pole_error: record.observer.max_pole_error,
+            observer_pole_radius: run
+                .observer
+                .achieved_poles
+                .iter()
+                .map(|z| z.0.hypot(z.1))
+                .fold(0.0, f64::max),
+            observer_gain_norm: record.observer.gain_norm,
+            certified: record.status.is_certified(),
+        }
     }
+}
 
+impl DiscreteResults {
     /// The sampled Figure 4 (stairs at the samples, time axis `k dt`).
     pub fn figure(&self) -> Figure {
-        trajectories::figure4(
-            Some(format!(
-                "Sampled Figure 4 — ADMIRE at dt = {DT}: the adversary's estimation errors and the running cost (λ = 1)"
-            )),
-            &self.runs(),
-            Some(5.0),
-        )
+        self.adversary.figure(format!(
+            "Sampled Figure 4 — ADMIRE at dt = {DT}: the adversary's estimation errors and the running cost (λ = 1)"
+        ))
     }
 
     /// The trajectories as CSV (`figures/figd_trajectories.csv`).
     pub fn csv(&self) -> String {
-        trajectories::runs_csv(&self.runs())
+        self.adversary.csv()
     }
 }
 
@@ -400,50 +401,20 @@ pub fn stage(
         Ok(s) => s,
         Err(e) => return fail(format!("sampled Figure 4: {e}")),
     };
-    let mut gains = vec![("K* (nominal)".to_string(), ad_nominal.k.clone())];
+    let mut gains = vec![("K* (nominal)", &ad_nominal.k)];
     for (label, r) in [("Problem 1 (dual)", p1), ("Problem 2 (CCP)", p2)] {
         match r {
-            Some(r) => gains.push((label.to_string(), r.metrics.k.clone())),
+            Some(r) => gains.push((label, &r.metrics.k)),
             None => notes.push(format!("sampled Figure 4: {label} is missing")),
         }
     }
-    let sims: Vec<_> = gains
-        .par_iter()
-        .map(|(label, k)| {
-            let g = GainChoice {
-                k: k.clone(),
-                source: label.clone(),
-                design: None,
-                user_supplied: false,
-            };
-            experiment::simulate_gain(ad_problem, &setup, label, &g)
-        })
-        .collect();
     let mut runs = Vec::new();
     let mut trajectories = Vec::new();
-    for s in sims {
+    for s in simulate_gains(ad_problem, &setup, &gains) {
         match s {
             Ok((record, run)) => {
-                notes.extend(
-                    record
-                        .notes
-                        .iter()
-                        .map(|n| format!("{}: {n}", record.label)),
-                );
-                runs.push(SampledRun {
-                    gain: record.label.clone(),
-                    rms_error_second_half: record.summary.rms_error_second_half.clone(),
-                    final_cost: record.summary.final_cost,
-                    observer_pole_error: record.observer.max_pole_error,
-                    observer_pole_radius: run
-                        .observer
-                        .achieved_poles
-                        .iter()
-                        .map(|z| z.0.hypot(z.1))
-                        .fold(0.0, f64::max),
-                    observer_gain_norm: record.observer.gain_norm,
-                    certified: record.status.is_certified(),
-                });
+                notes.extend(run_notes(&record));
+                runs.push(SampledRun::of(&record, &run));
                 trajectories.push((record.label, run.trajectory));
             }
             Err(e) => notes.push(format!("sampled Figure 4: {e}")),
@@ -464,9 +435,12 @@ pub fn stage(
         examples,
         observer_poles: setup.poles.iter().map(|z| z.0).collect(),
         samples,
-        runs,
-        findings,
-        trajectories,
+        adversary: AdversaryRuns {
+            runs,
+            findings,
+            trajectories,
+            tags: TAGS,
+        },
     };
     (
         Some(results),

@@ -30,6 +30,37 @@ fn p(text: impl Into<String>) -> Block {
     Block::Paragraph(text.into())
 }
 
+/// A report section: its heading (level 2, anchor `id`) and the status of the stage whose name
+/// starts with `stage`.
+fn section(b: &mut Vec<Block>, res: &Results, (title, id): (&str, &str), stage: &str) {
+    b.push(heading(2, title, id));
+    stage_status(b, res.stage(stage));
+}
+
+/// The adversary's runs as a table: the gain and its RMS estimation errors over `t ≥ 10`, then
+/// the columns `tail` with each run's `cells` for them.
+fn runs_table<'a>(
+    caption: String,
+    tail: &[&str],
+    runs: impl Iterator<Item = (&'a str, &'a [f64], Vec<String>)>,
+) -> Block {
+    let runs: Vec<_> = runs.collect();
+    let n = runs.first().map_or(0, |r| r.1.len());
+    let mut header = vec!["gain".to_string()];
+    header.extend((1..=n).map(|i| format!("RMS e{} (t ≥ 10)", subscript(i))));
+    header.extend(tail.iter().map(|h| h.to_string()));
+    let rows = runs
+        .into_iter()
+        .map(|(gain, rms, cells)| {
+            let mut row = vec![gain.to_string()];
+            row.extend(rms.iter().map(|v| sig(*v, 3)));
+            row.extend(cells);
+            row
+        })
+        .collect();
+    Block::Table(Table::new(header, rows).captioned(caption))
+}
+
 fn stage_status(blocks: &mut Vec<Block>, rec: Option<&StageRecord>) {
     if let Some(r) = rec {
         let ok = r.status.is_certified();
@@ -176,8 +207,12 @@ pub fn figure_files(res: &Results) -> Vec<FigureFile> {
 }
 
 fn intuitive_section(b: &mut Vec<Block>, res: &Results) {
-    b.push(heading(2, "Intuitive example (Section V-A)", "intuitive"));
-    stage_status(b, res.stage("intuitive"));
+    section(
+        b,
+        res,
+        ("Intuitive example (Section V-A)", "intuitive"),
+        "intuitive",
+    );
     let Some(it) = &res.intuitive else { return };
     b.push(p(format!(
         "`dx/dt = [[0, 1], [0, 0]] x + [1, 1]' u`, `y = [1, 0] x`, `Q = 0.2 I`, `R = 1`, `V = I`, ε = {}, δ = {}. Algorithm 2 starts from `K*`. At λ = 0.01 it runs with the paper's DC split; at λ = 0.1 the paper's split makes `tr(Y)` creep up by tens per iteration and misses δ = 10⁻³ within {} iterations, so the reported design uses the scaled split (`Split::Scaled`, same subproblem family, blocks rescaled), which converges to the brute-force optimum.",
@@ -206,18 +241,13 @@ fn intuitive_section(b: &mut Vec<Block>, res: &Results) {
             ]
         })
         .collect();
-    b.push(Block::Table(Table {
-        caption: Some("Closed-loop matrices: ours vs the paper's printed ones".into()),
-        header: vec![
-            "matrix".into(),
-            "ours".into(),
-            "paper".into(),
-            "max |difference|".into(),
-            "verdict".into(),
-        ],
-        rows,
-        reference_rows: vec![],
-    }));
+    b.push(Block::Table(
+        Table::new(
+            ["matrix", "ours", "paper", "max |difference|", "verdict"],
+            rows,
+        )
+        .captioned("Closed-loop matrices: ours vs the paper's printed ones"),
+    ));
     b.push(p("At λ = 0.1 the objective `T = tr(W_ε⁻¹V⁻¹)` is flat along a ridge of gains that nearly decouple x₁ from x₂ (upper-right entry of `A + BK` near 0), so different solvers stop at visibly different `K` with almost the same `T`; the meaningful comparison is `T`:"));
     let trows: Vec<Vec<String>> =
         it.t.iter()
@@ -235,18 +265,16 @@ fn intuitive_section(b: &mut Vec<Block>, res: &Results) {
                 ]
             })
             .collect();
-    b.push(Block::Table(Table {
-        caption: Some("Problem 2's objective T = tr(W_ε⁻¹V⁻¹) (larger is better)".into()),
-        header: vec![
-            "λ".into(),
-            "T, our Algorithm 2".into(),
-            "T of the paper's gain".into(),
-            "T, gradient method".into(),
-            "brute-force optimum".into(),
-        ],
-        rows: trows,
-        reference_rows: vec![],
-    }));
+    let theader = [
+        "λ",
+        "T, our Algorithm 2",
+        "T of the paper's gain",
+        "T, gradient method",
+        "brute-force optimum",
+    ];
+    b.push(Block::Table(Table::new(theader, trows).captioned(
+        "Problem 2's objective T = tr(W_ε⁻¹V⁻¹) (larger is better)",
+    )));
     let items: Vec<String> = it
         .designs
         .iter()
@@ -272,12 +300,8 @@ fn intuitive_section(b: &mut Vec<Block>, res: &Results) {
 }
 
 fn sweep_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
-    b.push(heading(
-        2,
-        "Figures 1 and 2: the trade-off and the bounds of Section III",
-        "fig12",
-    ));
-    stage_status(b, res.stage("Figures 1-2"));
+    let title = "Figures 1 and 2: the trade-off and the bounds of Section III";
+    section(b, res, (title, "fig12"), "Figures 1-2");
     if let Some(s) = &res.sweep {
         b.push(p(format!(
             "{} values of λ from {} to {} (log-spaced; the range starts below λ* so that Theorem 2.2's bound shows). Problem 1 by the dual search (exact; it agrees with Algorithm 1, see below), Problem 2 by Algorithm 2 (scaled split) with the gradient method's values as extra markers; the bounds are Theorem 2 and Proposition 1, checked on every designed gain ({} of {} points certified). λ* of Theorem 2.2 is {}: above it the Theorem 2.2 bound on T is infinite.",
@@ -300,12 +324,8 @@ fn sweep_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
 }
 
 fn admire_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
-    b.push(heading(
-        2,
-        "ADMIRE aircraft: Table I (Section V-B)",
-        "table1",
-    ));
-    stage_status(b, res.stage("ADMIRE"));
+    let title = "ADMIRE aircraft: Table I (Section V-B)";
+    section(b, res, (title, "table1"), "ADMIRE");
     if let Some(ad) = &res.admire {
         b.push(p(format!(
             "n = 5 states, m = 7 inputs, the adversary measures states 1, 3, 5 (α, p, r); `Q = I`, `R = 10 I`, `V = I`, λ = {}, ε = {}, Algorithm 2 with the paper's split and δ = {} (\"scaled according to this setup's cost function\"), started at `K*`.",
@@ -360,12 +380,8 @@ fn admire_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
 }
 
 fn figure4_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
-    b.push(heading(
-        2,
-        "Figure 4: the adversary's observer under the three gains",
-        "fig4",
-    ));
-    stage_status(b, res.stage("Figure 4"));
+    let title = "Figure 4: the adversary's observer under the three gains";
+    section(b, res, (title, "fig4"), "Figure 4");
     let Some(f4) = &res.figure4 else { return };
     b.push(p(format!(
         "The adversary knows `A + BK` and runs a Luenberger observer with poles {} on `y = Cx + n(t)`, `n` = {} sinusoids per sensor with amplitude {} and frequencies in (0, {}] (seed {}), from `x̂(0) = 0`; `x(0)` is {}: `{}`. Exact first-order-hold simulation on t ∈ [0, {}] with step {}. Data: `figures/fig4_trajectories.csv`.",
@@ -382,40 +398,21 @@ fn figure4_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
     if let Some(f) = figs.iter().find(|f| f.id == "fig4_adversary") {
         b.push(Block::Figure(f.clone()));
     }
-    let n = f4.runs.first().map_or(0, |r| r.rms_error_second_half.len());
-    let mut header = vec!["gain".to_string()];
-    header.extend((1..=n).map(|i| format!("RMS e{} (t ≥ 10)", subscript(i))));
-    header.push("J(20)".into());
-    header.push("‖L‖ (observer gain)".into());
-    b.push(Block::Table(Table {
-        caption: Some(
-            "Noise-driven estimation error (RMS over t ∈ [10, 20]) and running cost".into(),
-        ),
-        header,
-        rows: f4
-            .runs
-            .iter()
-            .map(|r| {
-                let mut row = vec![r.gain.clone()];
-                row.extend(r.rms_error_second_half.iter().map(|v| sig(*v, 3)));
-                row.push(sig(r.final_cost, 4));
-                row.push(sig(r.observer_gain_norm, 3));
-                row
-            })
-            .collect(),
-        reference_rows: vec![],
-    }));
-    b.push(findings_block(&f4.findings));
+    b.push(runs_table(
+        "Noise-driven estimation error (RMS over t ∈ [10, 20]) and running cost".into(),
+        &["J(20)", "‖L‖ (observer gain)"],
+        f4.adversary.runs.iter().map(|r| {
+            let cells = vec![sig(r.final_cost, 4), sig(r.observer_gain_norm, 3)];
+            (r.gain.as_str(), r.rms_error_second_half.as_slice(), cells)
+        }),
+    ));
+    b.push(findings_block(&f4.adversary.findings));
     b.push(p("The initial transient is set by `x(0)` and the observer poles, the same for every gain; the designs act on the noise-driven part: the nearer `(A + BK, C)` is to unobservable, the larger the observer gain `L` that places the same poles, and the more the sensor noise is amplified into the estimate. These RMS values depend on the noise draw and on `x(0)` (see `results.json`), the verdicts above on this draw only."));
 }
 
 fn discrete_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
-    b.push(heading(
-        2,
-        "Appendix: discrete time (the sampled examples at dt = 0.05)",
-        "discrete",
-    ));
-    stage_status(b, res.stage("Discrete time"));
+    let title = "Appendix: discrete time (the sampled examples at dt = 0.05)";
+    section(b, res, (title, "discrete"), "Discrete time");
     let Some(d) = &res.discrete else { return };
     b.push(p(format!(
         "Beyond the paper (issue 16, derivations in `docs/discrete-time.md`): both examples sampled by zero-order hold at dt = {} (`advobs c2d`: exact `e^(A dt)`, the sampled-data weights `Q_d`, `N_d`, `R_d` of the continuous cost by Van Loan's integral), so that the discrete cost equals the continuous cost of the held input and λ carries over. The adversary reads the samples `y_k = C x_k`. Problem 1 by the dual search (one DARE per step) and the Schur-complement SDP; Problem 2 by the gradient method (adjoint Stein gradients) and the discrete CCP (the analogue of Algorithm 2: the tangent of `X ↦ X⁻¹` as the convex majorant, section (d)), whose stopping tolerance is the continuous δ times dt. The intuitive example runs at λ = 0.1.",
@@ -444,67 +441,54 @@ fn discrete_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
             ]);
         }
     }
-    b.push(Block::Table(Table {
-        caption: Some(format!(
-            "The sampled designs (dt = {}): Problem 1's value is tr(W V), Problem 2's T = tr(W_ε⁻¹ V⁻¹); the bounds are Lemma 1d with Theorem 2d (Problem 1) or Theorem 2d and Proposition 1d (Problem 2)",
-            plot::tick_label(d.dt)
-        )),
-        header: vec![
-            "example".into(),
-            "design".into(),
-            "value".into(),
-            "tr((P − P*)V)".into(),
-            "ρ(A + BK)".into(),
-            "bounds".into(),
-            "iterations".into(),
-            "status".into(),
-        ],
-        rows,
-        reference_rows: vec![],
-    }));
-    b.push(Block::Table(Table {
-        caption: Some("The sampled problems against the continuous ones (docs/discrete-time.md (e)): `h J1_d = J1 + (h/2) tr(CVC') + O(h²)`, `K*_d = K*(I + (h/2) M*) + O(h²)`".into()),
-        header: vec![
-            "example".into(),
-            "J*_d".into(),
-            "‖K*_d − K*‖/‖K*‖".into(),
-            "‖K*_d − K*(I + hM*/2)‖/‖K*‖".into(),
-            "h J1_d".into(),
-            "J1 (continuous)".into(),
-            "O(h²) remainder".into(),
-            "T(K*_d)".into(),
-            "T_d / h".into(),
-        ],
-        rows: d
-            .examples
-            .iter()
-            .map(|e| {
-                vec![
-                    e.example.clone(),
-                    sig(e.j_star, 6),
-                    sig(e.gain_difference, 3),
-                    sig(e.gain_remainder, 3),
-                    opt_sig(e.problem1_scaled, 6),
-                    opt_sig(e.problem1_continuous, 6),
-                    opt_sig(e.problem1_remainder, 2),
-                    opt_sig(e.t_star, 6),
-                    opt_sig(e.problem2_scaled, 6),
-                ]
-            })
-            .collect(),
-        reference_rows: vec![],
-    }));
+    let header = [
+        "example",
+        "design",
+        "value",
+        "tr((P − P*)V)",
+        "ρ(A + BK)",
+        "bounds",
+        "iterations",
+        "status",
+    ];
+    b.push(Block::Table(Table::new(header, rows).captioned(format!(
+        "The sampled designs (dt = {}): Problem 1's value is tr(W V), Problem 2's T = tr(W_ε⁻¹ V⁻¹); the bounds are Lemma 1d with Theorem 2d (Problem 1) or Theorem 2d and Proposition 1d (Problem 2)",
+        plot::tick_label(d.dt)
+    ))));
+    let header = [
+        "example",
+        "J*_d",
+        "‖K*_d − K*‖/‖K*‖",
+        "‖K*_d − K*(I + hM*/2)‖/‖K*‖",
+        "h J1_d",
+        "J1 (continuous)",
+        "O(h²) remainder",
+        "T(K*_d)",
+        "T_d / h",
+    ];
+    let rows = d
+        .examples
+        .iter()
+        .map(|e| {
+            vec![
+                e.example.clone(),
+                sig(e.j_star, 6),
+                sig(e.gain_difference, 3),
+                sig(e.gain_remainder, 3),
+                opt_sig(e.problem1_scaled, 6),
+                opt_sig(e.problem1_continuous, 6),
+                opt_sig(e.problem1_remainder, 2),
+                opt_sig(e.t_star, 6),
+                opt_sig(e.problem2_scaled, 6),
+            ]
+        })
+        .collect();
+    b.push(Block::Table(Table::new(header, rows).captioned("The sampled problems against the continuous ones (docs/discrete-time.md (e)): `h J1_d = J1 + (h/2) tr(CVC') + O(h²)`, `K*_d = K*(I + (h/2) M*) + O(h²)`")));
     if let Some(f) = figs.iter().find(|f| f.id == "figd_adversary") {
         b.push(Block::Figure(f.clone()));
     }
-    let n = d.runs.first().map_or(0, |r| r.rms_error_second_half.len());
-    let mut header = vec!["gain".to_string()];
-    header.extend((1..=n).map(|i| format!("RMS e{} (t ≥ 10)", subscript(i))));
-    header.push("J_N".into());
-    header.push("‖L‖".into());
-    header.push("max |z| (observer)".into());
-    b.push(Block::Table(Table {
-        caption: Some(format!(
+    b.push(runs_table(
+        format!(
             "The sampled adversary on ADMIRE ({} samples, observer poles {}; data: `figures/figd_trajectories.csv`)",
             d.samples,
             d.observer_poles
@@ -512,73 +496,63 @@ fn discrete_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
                 .map(|z| sig(*z, 3))
                 .collect::<Vec<_>>()
                 .join(", ")
-        )),
-        header,
-        rows: d
-            .runs
-            .iter()
-            .map(|r| {
-                let mut row = vec![r.gain.clone()];
-                row.extend(r.rms_error_second_half.iter().map(|v| sig(*v, 3)));
-                row.push(sig(r.final_cost, 4));
-                row.push(sig(r.observer_gain_norm, 3));
-                row.push(sig(r.observer_pole_radius, 4));
-                row
-            })
-            .collect(),
-        reference_rows: vec![],
-    }));
-    b.push(findings_block(&d.findings));
+        ),
+        &["J_N", "‖L‖", "max |z| (observer)"],
+        d.adversary.runs.iter().map(|r| {
+            let cells = vec![
+                sig(r.final_cost, 4),
+                sig(r.observer_gain_norm, 3),
+                sig(r.observer_pole_radius, 4),
+            ];
+            (r.gain.as_str(), r.rms_error_second_half.as_slice(), cells)
+        }),
+    ));
+    b.push(findings_block(&d.adversary.findings));
 }
 
 fn agreement_section(b: &mut Vec<Block>, res: &Results) {
-    b.push(heading(
-        2,
-        "Problem 1 both ways: Algorithm 1 (SDP) vs the dual search",
-        "problem1",
-    ));
-    stage_status(b, res.stage("Problem 1"));
+    let title = "Problem 1 both ways: Algorithm 1 (SDP) vs the dual search";
+    section(b, res, (title, "problem1"), "Problem 1");
     b.push(p(format!(
         "Problem 1 is convex (Theorem 3), so the SDP of Algorithm 1 and the scalar dual search (an LQR gain with the adversary's outputs penalised, one Riccati solve per step) must give the same optimum. Agreement required: {} relative on tr(WV), {} relative on K (Frobenius).",
         plot::tick_label(agreement::AGREEMENT_TRACE),
         plot::tick_label(agreement::AGREEMENT_GAIN)
     )));
-    b.push(Block::Table(Table {
-        caption: Some("Problem 1 optimum by both methods".into()),
-        header: vec![
-            "example".into(),
-            "λ".into(),
-            "tr(WV), dual".into(),
-            "tr(WV), SDP".into(),
-            "rel. diff tr(WV)".into(),
-            "rel. diff K".into(),
-            "seconds dual / SDP".into(),
-            "agree".into(),
-        ],
-        rows: res
-            .problem1_agreement
-            .iter()
-            .map(|r| {
-                vec![
-                    r.example.clone(),
-                    sig(r.lambda, 2),
-                    opt_sig(r.trace_wv_dual, 8),
-                    opt_sig(r.trace_wv_sdp, 8),
-                    r.trace_wv_relative_difference
-                        .map_or("—".into(), |x| format!("{x:.1e}")),
-                    r.gain_relative_difference
-                        .map_or("—".into(), |x| format!("{x:.1e}")),
-                    format!("{:.4} / {:.4}", r.dual_seconds, r.sdp_seconds),
-                    if r.agree {
-                        "yes".into()
-                    } else {
-                        "**no**".into()
-                    },
-                ]
-            })
-            .collect(),
-        reference_rows: vec![],
-    }));
+    let header = [
+        "example",
+        "λ",
+        "tr(WV), dual",
+        "tr(WV), SDP",
+        "rel. diff tr(WV)",
+        "rel. diff K",
+        "seconds dual / SDP",
+        "agree",
+    ];
+    let rows = res
+        .problem1_agreement
+        .iter()
+        .map(|r| {
+            vec![
+                r.example.clone(),
+                sig(r.lambda, 2),
+                opt_sig(r.trace_wv_dual, 8),
+                opt_sig(r.trace_wv_sdp, 8),
+                r.trace_wv_relative_difference
+                    .map_or("—".into(), |x| format!("{x:.1e}")),
+                r.gain_relative_difference
+                    .map_or("—".into(), |x| format!("{x:.1e}")),
+                format!("{:.4} / {:.4}", r.dual_seconds, r.sdp_seconds),
+                if r.agree {
+                    "yes".into()
+                } else {
+                    "**no**".into()
+                },
+            ]
+        })
+        .collect();
+    b.push(Block::Table(
+        Table::new(header, rows).captioned("Problem 1 optimum by both methods"),
+    ));
 }
 
 /// The report: the stages, then Section V-A, Figures 1–2, Table I, Figures 3 and 4 and the
@@ -601,22 +575,20 @@ pub fn document(res: &Results, figs: &[FigureRef]) -> Document {
             "Some stage is **not certified** (see below); the report shows the best results found.".into()
         },
     });
-    b.push(Block::Table(Table {
-        caption: Some("Stages".into()),
-        header: vec!["stage".into(), "status".into(), "seconds".into()],
-        rows: res
-            .stages
-            .iter()
-            .map(|s| {
-                vec![
-                    s.name.clone(),
-                    s.status.as_str().replace('_', " "),
-                    format!("{:.2}", s.seconds),
-                ]
-            })
-            .collect(),
-        reference_rows: vec![],
-    }));
+    let rows = res
+        .stages
+        .iter()
+        .map(|s| {
+            vec![
+                s.name.clone(),
+                s.status.as_str().replace('_', " "),
+                format!("{:.2}", s.seconds),
+            ]
+        })
+        .collect();
+    b.push(Block::Table(
+        Table::new(["stage", "status", "seconds"], rows).captioned("Stages"),
+    ));
     intuitive_section(&mut b, res);
     sweep_section(&mut b, res, figs);
     admire_section(&mut b, res, figs);

@@ -5,8 +5,11 @@
 use super::StageRecord;
 use super::admire::AdmireResults;
 use super::findings::{self, Finding};
-use crate::adversary::Trajectory;
-use crate::adversary::experiment::{self, ExperimentSpec, GainChoice, Setup};
+use crate::Mat;
+use crate::adversary::experiment::{
+    self, ExperimentError, ExperimentSpec, GainChoice, RunRecord, Setup,
+};
+use crate::adversary::{AdversaryRun, Trajectory};
 use crate::lqr::Lqr;
 use crate::model::Problem;
 use crate::paper;
@@ -63,52 +66,118 @@ pub struct Figure4Results {
     pub magnitude: f64,
     /// Largest frequency (cycles per unit time).
     pub max_frequency: f64,
-    /// The three runs.
-    pub runs: Vec<SimulationRecord>,
-    /// The paper's observations, checked.
+    /// The three runs, the findings checked on them and their trajectories.
+    #[serde(flatten)]
+    pub adversary: AdversaryRuns<SimulationRecord>,
+}
+
+/// The adversary's runs of a stage (Figure 4 or its sampled twin): a summary per gain, the
+/// findings checked on them and the labelled trajectories.
+#[derive(Debug, Clone, Serialize)]
+pub struct AdversaryRuns<R> {
+    /// The runs' summaries, one per gain.
+    pub runs: Vec<R>,
+    /// The paper's observations (or the appendix's), checked.
     pub findings: Vec<Finding>,
     /// The trajectories of the runs, labelled (the figure's and the CSV's data; not in the
     /// JSON).
     #[serde(skip)]
     pub trajectories: Vec<(String, Trajectory)>,
+    /// The CSV column tags of the runs, in order (not in the JSON).
+    #[serde(skip)]
+    pub tags: [&'static str; 3],
+}
+
+impl<R> AdversaryRuns<R> {
+    fn tagged(&self) -> Vec<trajectories::Run<'_>> {
+        self.trajectories
+            .iter()
+            .zip(self.tags)
+            .map(|((label, trajectory), tag)| trajectories::Run {
+                label,
+                tag,
+                trajectory,
+            })
+            .collect()
+    }
+
+    /// The figure titled `title`: the estimation errors (whole run, and zoomed after
+    /// [`ZOOM_FROM`]) and the running cost, one row per gain.
+    pub fn figure(&self, title: String) -> Figure {
+        trajectories::figure4(Some(title), &self.tagged(), Some(ZOOM_FROM))
+    }
+
+    /// The trajectories as CSV.
+    pub fn csv(&self) -> String {
+        trajectories::runs_csv(&self.tagged())
+    }
 }
 
 /// CSV column tags of the three runs.
 const TAGS: [&str; 3] = ["nominal", "alg1", "alg2"];
 
-impl Figure4Results {
-    fn runs(&self) -> Vec<trajectories::Run<'_>> {
-        self.trajectories
-            .iter()
-            .zip(TAGS)
-            .map(|((label, tr), tag)| trajectories::Run {
-                label,
-                tag,
-                trajectory: tr,
-            })
-            .collect()
-    }
+/// Simulate the adversary of `setup` under each labelled gain `(label, K)`, in parallel, with no
+/// design attached (the stage that designed the gains reports their certification; these runs
+/// certify the simulations: observer poles, cost matrix).
+pub(super) fn simulate_gains(
+    problem: &Problem,
+    setup: &Setup,
+    gains: &[(&str, &Mat)],
+) -> Vec<Result<(RunRecord, AdversaryRun), ExperimentError>> {
+    gains
+        .par_iter()
+        .map(|&(label, k)| {
+            let gain = GainChoice {
+                k: k.clone(),
+                source: label.to_string(),
+                design: None,
+                user_supplied: false,
+            };
+            experiment::simulate_gain(problem, setup, label, &gain)
+        })
+        .collect()
+}
 
+/// A run's notes, each prefixed with its label (for the stage's notes).
+pub(super) fn run_notes(record: &RunRecord) -> impl Iterator<Item = String> + '_ {
+    record
+        .notes
+        .iter()
+        .map(|n| format!("{}: {n}", record.label))
+}
+
+impl SimulationRecord {
+    /// The summary of a simulated run.
+    fn of(record: &RunRecord) -> Self {
+        SimulationRecord {
+            gain: record.label.clone(),
+            rms_error: record.summary.rms_error.clone(),
+            rms_error_second_half: record.summary.rms_error_second_half.clone(),
+            peak_error: record.summary.peak_error.clone(),
+            final_cost: record.summary.final_cost,
+            observer_pole_error: record.observer.max_pole_error,
+            observer_gain_norm: record.observer.gain_norm,
+        }
+    }
+}
+
+impl Figure4Results {
     /// Figure 4: the estimation errors (whole run, and zoomed after [`ZOOM_FROM`]) and the
     /// running cost, one row per gain.
     pub fn figure(&self) -> Figure {
-        trajectories::figure4(
-            Some(format!(
-                "Figure 4 — ADMIRE: the adversary's estimation errors and the running cost (λ = 1, observer poles {})",
-                self.observer_poles
-                    .iter()
-                    .map(|p| plot::tick_label(*p))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            )),
-            &self.runs(),
-            Some(ZOOM_FROM),
-        )
+        self.adversary.figure(format!(
+            "Figure 4 — ADMIRE: the adversary's estimation errors and the running cost (λ = 1, observer poles {})",
+            self.observer_poles
+                .iter()
+                .map(|p| plot::tick_label(*p))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))
     }
 
     /// The trajectories as CSV (`figures/fig4_trajectories.csv`).
     pub fn csv(&self) -> String {
-        trajectories::runs_csv(&self.runs())
+        self.adversary.csv()
     }
 }
 
@@ -140,50 +209,22 @@ pub fn stage(
         Ok(s) => s,
         Err(e) => return fail(e.to_string()),
     };
-    // No design attached to the gains: the ADMIRE stage reports the designs' own certification;
-    // this stage certifies the simulations (observer poles, cost matrix).
-    let gains: Vec<GainChoice> = [
-        ("K* (nominal)", nominal.k.clone()),
-        ("Algorithm 1", a1.metrics.k.clone()),
-        ("Algorithm 2", a2.metrics.k.clone()),
-    ]
-    .into_iter()
-    .map(|(label, k)| GainChoice {
-        k,
-        source: label.to_string(),
-        design: None,
-        user_supplied: false,
-    })
-    .collect();
-    let runs: Vec<_> = gains
-        .par_iter()
-        .map(|g| experiment::simulate_gain(problem, &setup, &g.source, g))
-        .collect();
+    let gains = [
+        ("K* (nominal)", &nominal.k),
+        ("Algorithm 1", &a1.metrics.k),
+        ("Algorithm 2", &a2.metrics.k),
+    ];
     let mut records = Vec::new();
     let mut trajectories = Vec::new();
     let mut notes = Vec::new();
-    for run in runs {
-        match run {
-            Ok((record, run)) => {
-                notes.extend(
-                    record
-                        .notes
-                        .iter()
-                        .map(|n| format!("{}: {n}", record.label)),
-                );
-                records.push(SimulationRecord {
-                    gain: record.label.clone(),
-                    rms_error: record.summary.rms_error,
-                    rms_error_second_half: record.summary.rms_error_second_half,
-                    peak_error: record.summary.peak_error,
-                    final_cost: record.summary.final_cost,
-                    observer_pole_error: record.observer.max_pole_error,
-                    observer_gain_norm: record.observer.gain_norm,
-                });
-                trajectories.push((record.label, run.trajectory));
-            }
+    for run in simulate_gains(problem, &setup, &gains) {
+        let (record, run) = match run {
+            Ok(r) => r,
             Err(e) => return fail(e.to_string()),
-        }
+        };
+        notes.extend(run_notes(&record));
+        records.push(SimulationRecord::of(&record));
+        trajectories.push((record.label, run.trajectory));
     }
     let findings = findings::figure4_findings(&records);
     let ok = notes.is_empty();
@@ -199,9 +240,12 @@ pub fn stage(
             sinusoids: setup.settings.noise.count,
             magnitude: setup.settings.noise.magnitude,
             max_frequency: setup.settings.noise.max_freq_hz,
-            runs: records,
-            findings,
-            trajectories,
+            adversary: AdversaryRuns {
+                runs: records,
+                findings,
+                trajectories,
+                tags: TAGS,
+            },
         }),
         rec,
     )

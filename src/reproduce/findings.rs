@@ -44,6 +44,16 @@ impl Finding {
     }
 }
 
+/// The index of the first largest entry of `v` (0 when empty).
+fn argmax(v: &[f64]) -> usize {
+    v.iter()
+        .enumerate()
+        .fold((0, f64::NEG_INFINITY), |acc, (i, x)| {
+            if *x > acc.1 { (i, *x) } else { acc }
+        })
+        .0
+}
+
 fn last(v: &[f64]) -> f64 {
     v.last().copied().unwrap_or(f64::NAN)
 }
@@ -155,28 +165,23 @@ pub fn figure1_findings(s: &SweepReport, nominal: &GainMetrics) -> Vec<Finding> 
         .filter_map(|p| p.t.map(|t| t / p.proposition1_bound))
         .collect();
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
-    let min = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
-    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let range = |what: &str, v: &[f64]| {
+        let min = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let max = v.iter().copied().fold(0.0, f64::max);
+        format!("{what} between {} and {}", sig(min, 3), sig(max, 3))
+    };
     let mut out = vec![
         Finding::new(
             "fig1_bounds_problem1",
             "The lower bounds are correct: Theorem 2.1 and Lemma 1 hold on every Problem 1 design",
             holds1,
-            format!(
-                "bound / J₁ between {} and {}",
-                sig(min(&ratio1), 3),
-                sig(max(&ratio1), 3)
-            ),
+            range("bound / J₁", &ratio1),
         ),
         Finding::new(
             "fig1_bounds_problem2",
             "…and Theorem 2.2, Proposition 1 and Lemma 1 hold on every Problem 2 design",
             holds2,
-            format!(
-                "T / Proposition 1 bound between {} and {}",
-                sig(min(&ratio2), 3),
-                sig(max(&ratio2), 3)
-            ),
+            range("T / Proposition 1 bound", &ratio2),
         ),
         Finding::new(
             "fig1_tighter_for_problem1",
@@ -426,13 +431,7 @@ pub fn figure3_findings(history: &[IterationRecord]) -> Vec<Finding> {
         .zip(e1)
         .map(|(a, b)| (b / a).log10().abs())
         .collect();
-    let argmax = moved
-        .iter()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |acc, (i, m)| {
-            if *m > acc.1 { (i, *m) } else { acc }
-        })
-        .0;
+    let most = argmax(&moved);
     let fmt_moved = moved
         .iter()
         .enumerate()
@@ -443,7 +442,7 @@ pub fn figure3_findings(history: &[IterationRecord]) -> Vec<Finding> {
         "fig3_smallest_moves_most",
         "Along Algorithm 2's iterations the eigenvalue that moves most is the smallest one, \
          driven towards zero",
-        !moved.is_empty() && argmax + 1 == moved.len() && last(e1) < last(e0),
+        !moved.is_empty() && most + 1 == moved.len() && last(e1) < last(e0),
         format!(
             "decades moved from iteration 0 to {}: {fmt_moved}",
             end.iteration
@@ -499,18 +498,11 @@ pub fn figure4_findings(runs: &[SimulationRecord]) -> Vec<Finding> {
         format!("RMS error ratio Alg. 1 / K*: {}", fmt(&r1)),
     ));
     let r2 = ratio(a2);
-    let argmax = r2
-        .iter()
-        .enumerate()
-        .fold((0, f64::NEG_INFINITY), |acc, (i, r)| {
-            if *r > acc.1 { (i, *r) } else { acc }
-        })
-        .0;
     out.push(Finding::new(
         "fig4_alg2_fourth_state",
         "Alg. 2 hits the fourth state (q, pitch rate) hardest: its estimation error grows most \
          relative to K*",
-        argmax == 3,
+        argmax(&r2) == 3,
         format!("RMS error ratio Alg. 2 / K*: {}", fmt(&r2)),
     ));
     out.push(Finding::new(

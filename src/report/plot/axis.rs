@@ -257,24 +257,29 @@ mod tests {
 
     #[test]
     fn tick_label_is_compact() {
-        assert_eq!(tick_label(0.0), "0");
-        assert_eq!(tick_label(-0.0), "0");
-        assert_eq!(tick_label(1.0), "1");
-        assert_eq!(tick_label(0.5), "0.5");
-        assert_eq!(tick_label(-2.0), "-2");
-        assert_eq!(tick_label(25000.0), "25000");
-        // Rounding noise of a computed tick is dropped.
-        assert_eq!(tick_label(0.1 + 0.2), "0.3");
-        assert_eq!(tick_label(0.001234), "0.001234");
-        // At most 4 significant digits: 1234.5678 -> 1235.
-        assert_eq!(tick_label(1234.5678), "1235");
-        // Outside [1e-3, 1e5): mantissa with at most 2 decimals, no trailing zeros.
-        assert_eq!(tick_label(1e-5), "1e-5");
-        assert_eq!(tick_label(2.5e5), "2.5e5");
-        assert_eq!(tick_label(123456789.0), "1.23e8");
-        assert_eq!(tick_label(-3e-7), "-3e-7");
-        assert_eq!(tick_label(f64::INFINITY), "inf");
-        assert_eq!(tick_label(f64::NAN), "NaN");
+        let cases = [
+            (0.0, "0"),
+            (-0.0, "0"),
+            (1.0, "1"),
+            (0.5, "0.5"),
+            (-2.0, "-2"),
+            (25000.0, "25000"),
+            // Rounding noise of a computed tick is dropped.
+            (0.1 + 0.2, "0.3"),
+            (0.001234, "0.001234"),
+            // At most 4 significant digits: 1234.5678 -> 1235.
+            (1234.5678, "1235"),
+            // Outside [1e-3, 1e5): mantissa with at most 2 decimals, no trailing zeros.
+            (1e-5, "1e-5"),
+            (2.5e5, "2.5e5"),
+            (123456789.0, "1.23e8"),
+            (-3e-7, "-3e-7"),
+            (f64::INFINITY, "inf"),
+            (f64::NAN, "NaN"),
+        ];
+        for (x, want) in cases {
+            assert_eq!(tick_label(x), want, "tick_label({x})");
+        }
     }
 
     #[test]

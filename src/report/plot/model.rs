@@ -211,6 +211,12 @@ impl Panel {
         self
     }
 
+    /// Add several series, in order.
+    pub fn with_all(mut self, series: impl IntoIterator<Item = Series>) -> Panel {
+        self.series.extend(series);
+        self
+    }
+
     /// Set the legend position.
     pub fn with_legend(mut self, pos: LegendPosition) -> Panel {
         self.legend = pos;

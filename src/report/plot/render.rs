@@ -76,7 +76,8 @@ macro_rules! legend_glyph {
                     vec![(20, 0), (23, 0)],
                 ),
             };
-            let pick = |m: Marker| marker == m;
+            // The style of `m`'s element: `style` when the series uses marker `m`, else hidden.
+            let only = |m: Marker, style: ShapeStyle| if marker == m { style } else { off };
             let circle_style: ShapeStyle = match marker {
                 Marker::Circle => color.filled(),
                 Marker::OpenCircle => color.stroke_width(2),
@@ -87,32 +88,9 @@ macro_rules! legend_glyph {
                 + PathElement::new(p2, on)
                 + PathElement::new(p3, on)
                 + Circle::new((12, 0), 5, circle_style)
-                + Rectangle::new(
-                    [(8, -4), (16, 4)],
-                    if pick(Marker::Square) {
-                        color.filled()
-                    } else {
-                        off
-                    },
-                )
-                + TriangleMarker::new(
-                    (12, 0),
-                    6,
-                    if pick(Marker::Triangle) {
-                        color.filled()
-                    } else {
-                        off
-                    },
-                )
-                + Cross::new(
-                    (12, 0),
-                    6,
-                    if pick(Marker::Cross) {
-                        color.stroke_width(2)
-                    } else {
-                        off
-                    },
-                )
+                + Rectangle::new([(8, -4), (16, 4)], only(Marker::Square, color.filled()))
+                + TriangleMarker::new((12, 0), 6, only(Marker::Triangle, color.filled()))
+                + Cross::new((12, 0), 6, only(Marker::Cross, color.stroke_width(2)))
         }
     }};
 }
