@@ -10,6 +10,7 @@
 //! not converge or failed (the report is still written, with the failure shown), 2 for a bad
 //! `--out`.
 
+use super::common::write_out;
 use super::{CliError, Outcome};
 use crate::report::paper::{self, FigureRef};
 use crate::report::{output, plot};
@@ -47,12 +48,6 @@ fn progress(start: Instant, rec: &StageRecord) {
 
 fn prepare_out(out: &Path) -> Result<(), CliError> {
     output::prepare_dir(out, &["figures"]).map_err(super::common::out_error)
-}
-
-fn write_file(out: &Path, rel: &str, data: &[u8], files: &mut Vec<String>) -> Result<(), CliError> {
-    output::write_atomic(&out.join(rel), data).map_err(super::common::out_error)?;
-    files.push(rel.to_string());
-    Ok(())
 }
 
 /// Render `f` to `figures/<stem>.svg` and `.png`; a failure is a note (the figures stage fails),
@@ -123,7 +118,7 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         .filter_map(|f| write_figure(out, f, &mut files, &mut fig_notes))
         .collect();
     for (rel, data) in results.data_files() {
-        write_file(out, &rel, data.as_bytes(), &mut files)?;
+        write_out(out, &rel, data.as_bytes(), &mut files)?;
     }
     let figures = StageRecord {
         name: "figures (SVG + PNG)".into(),
@@ -142,20 +137,14 @@ pub fn run(args: Args) -> Result<Outcome, CliError> {
         .map_err(|e| CliError::Failed(e.to_string()))?;
     let doc = reproduce::document::document(&results, &figs);
     let mut written = Vec::new();
-    write_file(
-        out,
-        "report.md",
-        paper::to_markdown(&doc).as_bytes(),
-        &mut written,
-    )?;
-    write_file(
-        out,
-        "report.html",
-        paper::to_html(&doc).as_bytes(),
-        &mut written,
-    )?;
+    for (rel, text) in [
+        ("report.md", paper::to_markdown(&doc)),
+        ("report.html", paper::to_html(&doc)),
+    ] {
+        write_out(out, rel, text.as_bytes(), &mut written)?;
+    }
     let json = super::common::to_json(&results)?;
-    write_file(out, "results.json", json.as_bytes(), &mut written)?;
+    write_out(out, "results.json", json.as_bytes(), &mut written)?;
     // Last: the manifest says the directory is complete.
     super::common::finish_out_dir(out, &results.files)?;
 
