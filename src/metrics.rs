@@ -11,7 +11,7 @@ use crate::Mat;
 use crate::linalg::{self, LinalgError, Lyapunov};
 use crate::lqr::Lqr;
 use crate::model::{Problem, TimeDomain};
-use crate::verdict::{RESIDUAL_LIMIT, Reason, Verdict};
+use crate::verdict::{Reason, Verdict};
 use serde::Serialize;
 
 /// Errors of the analysis layer.
@@ -195,17 +195,13 @@ impl Evidence {
     /// The checks of [`crate::verdict`] that this evidence fails (empty: it passes): residuals
     /// at most [`crate::verdict::RESIDUAL_LIMIT`], a strictly stable closed loop. NaN fails.
     pub fn check(&self) -> Vec<Reason> {
-        let mut reasons = Vec::new();
-        if !(self.riccati_residual <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::RiccatiResidual {
-                value: self.riccati_residual,
-            });
-        }
-        if !(self.lyapunov_residual <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::LyapunovResidual {
-                value: self.lyapunov_residual,
-            });
-        }
+        let mut reasons: Vec<Reason> = [
+            Reason::riccati_residual(self.riccati_residual),
+            Reason::lyapunov_residual(self.lyapunov_residual),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
         match self.spectral_radius {
             Some(rho) => {
                 if !(rho < 1.0) {

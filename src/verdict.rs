@@ -70,6 +70,18 @@ impl fmt::Display for Reason {
     }
 }
 
+impl Reason {
+    /// [`Reason::RiccatiResidual`] when `value` exceeds [`RESIDUAL_LIMIT`] (NaN exceeds it).
+    pub fn riccati_residual(value: f64) -> Option<Reason> {
+        (!(value <= RESIDUAL_LIMIT)).then_some(Reason::RiccatiResidual { value })
+    }
+
+    /// [`Reason::LyapunovResidual`] when `value` exceeds [`RESIDUAL_LIMIT`] (NaN exceeds it).
+    pub fn lyapunov_residual(value: f64) -> Option<Reason> {
+        (!(value <= RESIDUAL_LIMIT)).then_some(Reason::LyapunovResidual { value })
+    }
+}
+
 /// Whether a result is certified, with the reasons when it is not.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "verdict", rename_all = "snake_case")]

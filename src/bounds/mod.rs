@@ -36,7 +36,7 @@ use crate::linalg::{self, LinalgError};
 use crate::lqr::Lqr;
 use crate::metrics::{self, AnalysisError};
 use crate::model::{ModelError, Problem};
-use crate::verdict::{RESIDUAL_LIMIT, Reason, Verdict};
+use crate::verdict::{Reason, Verdict};
 use serde::Serialize;
 
 mod robustness;
@@ -441,11 +441,8 @@ impl Bounds {
     /// The inverse of Lemma 1's `f` in closed form: `f(lambda) = x` for
     /// `lambda = q x^2 / (1 + 2 c x)` (the proof's quadratic solved for `lambda`).
     pub fn lambda_of_f(&self, x: f64) -> f64 {
-        if x.is_nan() || x <= 0.0 {
-            return 0.0;
-        }
-        if x.is_infinite() {
-            return f64::INFINITY;
+        if let Some(end) = inverse_at_ends(x) {
+            return end;
         }
         let (c, q) = (self.lemma1_c(), self.lemma1_q());
         // `q x^2` alone can overflow where the quotient does not (`q ~ 1e300` from weights at
@@ -467,11 +464,8 @@ impl Bounds {
     /// [`Bounds::lambda_of_f`]): the `lambda` with `f(lambda) = x`, to a relative tolerance of
     /// `1e-14`.
     pub fn lambda_of_f_bisection(&self, x: f64) -> f64 {
-        if x.is_nan() || x <= 0.0 {
-            return 0.0;
-        }
-        if x.is_infinite() {
-            return f64::INFINITY;
+        if let Some(end) = inverse_at_ends(x) {
+            return end;
         }
         let (mut lo, mut hi) = (0.0_f64, 1.0_f64);
         while self.f(hi) < x {
@@ -559,20 +553,13 @@ impl Bounds {
 
 impl Bounds {
     /// Certified when the constants rest on good numbers: the Lyapunov solves behind them and
-    /// the nominal Riccati solution within [`RESIDUAL_LIMIT`].
+    /// the nominal Riccati solution within [`RESIDUAL_LIMIT`](crate::verdict::RESIDUAL_LIMIT).
     pub fn verdict(&self, nominal: &Lqr) -> Verdict {
-        let mut reasons = Vec::new();
-        if !(self.lyapunov_residual <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::LyapunovResidual {
-                value: self.lyapunov_residual,
-            });
-        }
-        if !(nominal.riccati_residual <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::RiccatiResidual {
-                value: nominal.riccati_residual,
-            });
-        }
-        Verdict::from_reasons(reasons)
+        let reasons = [
+            Reason::lyapunov_residual(self.lyapunov_residual),
+            Reason::riccati_residual(nominal.riccati_residual),
+        ];
+        Verdict::from_reasons(reasons.into_iter().flatten().collect())
     }
 
     /// Check Section III's limits on a designed gain: Lemma 1 (`||K - K*|| <= f`) and Theorem 2
@@ -691,4 +678,16 @@ pub fn lq_excess(problem: &Problem, nominal: &Lqr, k: &Mat) -> Result<f64, Bound
     }
     let (m, _) = metrics::stabilizing_closed_loop(&problem.a, &problem.b, k)?;
     Ok(metrics::lq_excess_of(&m, k, &nominal.k, &problem.r, &problem.v)?.0)
+}
+
+/// The inverse of Lemma 1's `f` where it is fixed by the ends of its range: `0` for `x <= 0`
+/// (or NaN), `inf` for `x = inf` (`f` is increasing from `f(0) = 0` without bound).
+fn inverse_at_ends(x: f64) -> Option<f64> {
+    if x.is_nan() || x <= 0.0 {
+        Some(0.0)
+    } else if x.is_infinite() {
+        Some(f64::INFINITY)
+    } else {
+        None
+    }
 }

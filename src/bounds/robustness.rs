@@ -8,7 +8,7 @@ use crate::linalg;
 use crate::lqr::Lqr;
 use crate::metrics;
 use crate::model::Problem;
-use crate::verdict::{RESIDUAL_LIMIT, Reason, Verdict};
+use crate::verdict::{Reason, Verdict};
 use serde::Serialize;
 
 /// The metrics of one gain seen through one set of sensors (rows of the superset `C`).
@@ -69,7 +69,7 @@ pub struct Certificate {
 
 impl Certificate {
     /// Certified when every inequality holds on trustworthy numbers: the nominal Riccati residual
-    /// and every Gramian's Lyapunov residual within [`RESIDUAL_LIMIT`].
+    /// and every Gramian's Lyapunov residual within [`RESIDUAL_LIMIT`](crate::verdict::RESIDUAL_LIMIT).
     pub fn verdict(&self, nominal: &Lqr) -> Verdict {
         let mut reasons = Vec::new();
         if !self.holds {
@@ -77,18 +77,12 @@ impl Certificate {
                 what: "a Proposition 3 inequality fails for a sensor subset".into(),
             });
         }
-        if !(nominal.riccati_residual <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::RiccatiResidual {
-                value: nominal.riccati_residual,
-            });
-        }
+        reasons.extend(Reason::riccati_residual(nominal.riccati_residual));
         let worst = std::iter::once(&self.superset)
             .chain(self.subsets.iter().map(|s| &s.metrics))
             .map(|m| m.lyapunov_residual)
             .fold(0.0, |a: f64, r| if r.is_nan() { r } else { a.max(r) });
-        if !(worst <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::LyapunovResidual { value: worst });
-        }
+        reasons.extend(Reason::lyapunov_residual(worst));
         Verdict::from_reasons(reasons)
     }
 }

@@ -61,19 +61,16 @@
 //! second, as in the paper's (eq:prog3) -> (eq:prog4). Every reported metric is recomputed
 //! from `K` by Stein solves ([`crate::metrics::evaluate`]), not read off the SDP variables.
 
+use super::root::{BLIND_ADVERSARY, Problem1Run, multiplier_range};
 use super::trace_dual::DualSettings;
 use super::trace_sdp::SdpDesignSettings;
-use super::{
-    DesignError, DesignResult, DualSearchError, Method, Objective, SolverInfo, Status,
-    check_positive,
-};
+use super::{DesignError, DesignResult, DualSearchError, Method, Status, check_positive};
 use crate::Mat;
 use crate::linalg::{self, LinalgError};
 use crate::lqr::Lqr;
 use crate::metrics;
 use crate::model::Problem;
 use crate::sdp::{Block, MatExpr, Model};
-use std::time::Instant;
 
 /// Largest duality gap, relative to `tr(W V)`, of a certified result with an inactive
 /// constraint (module docs, saturation).
@@ -140,47 +137,23 @@ pub fn solve_dual(
     settings: &DualSettings,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
-    let start = Instant::now();
+    let run = Problem1Run::new((problem, nominal), lambda, settings.epsilon, Method::Dual);
     let mut notes = vec![format!(
         "{}: the optimum is the DLQR gain for Q + C'C/nu* (docs/discrete-time.md (a))",
         problem.time_domain.describe()
     )];
-    let ctc = problem.c.transpose() * &problem.c;
-    let cnorm = linalg::spectral_norm(&ctc);
-    let finish = |k: Mat,
-                  nu: Option<f64>,
-                  status: Status,
-                  solves: usize,
-                  iterations: usize,
-                  notes: Vec<String>| {
-        finish(
-            problem,
-            nominal,
-            lambda,
-            settings.epsilon,
-            k,
-            nu,
-            status,
-            (solves, iterations, start),
-            notes,
-            Method::Dual,
-        )
-    };
-    if cnorm == 0.0 {
-        notes.push("C = 0: the adversary sees nothing and K* is optimal".to_string());
+    let finish =
+        |k: Mat,
+         nu: Option<f64>,
+         status: Status,
+         solves: usize,
+         iterations: usize,
+         notes: Vec<String>| { run.dual(&k, nu, status, (solves, iterations), notes) };
+    let (ctc, range) = multiplier_range(problem, settings.range)?;
+    let Some((scale, s_lo, s_hi)) = range else {
+        notes.push(BLIND_ADVERSARY.to_string());
         return finish(nominal.k.clone(), None, Status::Converged, 0, 0, notes);
-    }
-    let qnorm = linalg::spectral_norm(&problem.q);
-    let scale = if qnorm > 0.0 { cnorm / qnorm } else { cnorm };
-    let (s_lo, s_hi) = ((scale / settings.range).ln(), (scale * settings.range).ln());
-    if !(s_lo.is_finite() && s_hi.is_finite() && s_lo < s_hi) {
-        return Err(DesignError::DualSearch(DualSearchError::RangeNotFinite {
-            lo: scale / settings.range,
-            hi: scale * settings.range,
-            scale,
-            range: settings.range,
-        }));
-    }
+    };
     let r_hat = metrics::discrete_r_hat(problem, &nominal.p);
     let mut solves = 0usize;
     let eval = |s: f64, solves: &mut usize| {
@@ -297,7 +270,7 @@ pub fn solve_sdp(
     budget: &super::Budget,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
-    let start = Instant::now();
+    let run = Problem1Run::new((problem, nominal), lambda, settings.epsilon, Method::Sdp);
     let (a, b, c, v) = (&problem.a, &problem.b, &problem.c, &problem.v);
     let build = || -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError> {
         let (mut model, x, s, z) = super::trace_sdp::variables(problem);
@@ -321,18 +294,8 @@ pub fn solve_sdp(
     let fallback = (&nominal.k, feasible);
     let sol = super::trace_sdp::solve_gain(&settings.sdp, budget, build, fallback, &mut notes)?;
     let (k, total_iterations) = (sol.k.clone(), sol.iterations);
-    let mut r = finish(
-        problem,
-        nominal,
-        lambda,
-        settings.epsilon,
-        k,
-        None,
-        sol.stopped.map_or(Status::Converged, Status::from),
-        (0, total_iterations, start),
-        notes,
-        Method::Sdp,
-    )?;
+    let status = sol.stopped.map_or(Status::Converged, Status::from);
+    let mut r = run.dual(&k, None, status, (0, total_iterations), notes)?;
     r.solver.primal_residual = Some(sol.primal_residual).filter(|v| v.is_finite());
     r.solver.dual_residual = Some(sol.dual_residual).filter(|v| v.is_finite());
     r.solver.riccati_solves = None;
@@ -344,43 +307,4 @@ pub fn solve_sdp(
         r.notes.retain(|n| !n.starts_with("constraint violated"));
     }
     Ok(r)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn finish(
-    problem: &Problem,
-    nominal: &Lqr,
-    lambda: f64,
-    epsilon: Option<f64>,
-    k: Mat,
-    nu: Option<f64>,
-    mut status: Status,
-    (solves, iterations, start): (usize, usize, Instant),
-    mut notes: Vec<String>,
-    method: Method,
-) -> Result<DesignResult, DesignError> {
-    let m = metrics::evaluate(problem, nominal, &k, epsilon)?;
-    let slack = lambda - m.lq_excess;
-    if status == Status::Converged && slack < -1e-7 * lambda.max(nominal.cost * 1e-12) {
-        status = Status::NotCertified;
-        notes.push(format!("constraint violated: slack {slack:.3e}"));
-    }
-    Ok(DesignResult {
-        objective: Objective::Trace,
-        method,
-        lambda,
-        status,
-        constraint_slack: slack,
-        dual_multiplier: nu,
-        solver: SolverInfo {
-            iterations,
-            primal_residual: None,
-            dual_residual: None,
-            solve_seconds: start.elapsed().as_secs_f64(),
-            riccati_solves: Some(solves),
-        },
-        metrics: m,
-        history: None,
-        notes,
-    })
 }

@@ -63,9 +63,10 @@
 //! `K*` (`K* + s (K - K*)`). A subproblem the conic solver fails is retried with stronger
 //! regularisation, then looser tolerances.
 
+use super::ccp_common::{Evaluated, Fixed, Tally, pulled_note, sdp_ladder};
 use super::check_positive;
-use super::trace_inverse_ccp::{CcpSettings, FEASIBILITY_TOLERANCE};
-use super::{DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status};
+use super::trace_inverse_ccp::CcpSettings;
+use super::{DesignError, DesignResult, IterationRecord, Status};
 use crate::Mat;
 use crate::cancel::Budget;
 use crate::linalg::{self, SteinSolver};
@@ -75,115 +76,50 @@ use crate::model::Problem;
 use crate::sdp::{Block, MatExpr, Model, SdpSettings, Solution};
 use std::time::Instant;
 
-/// The fixed data of one run.
+/// The fixed data of one run, with `R^ = R + B'P*B` (for Lemma 1d's excess) and `tr(P* V)`.
 struct Context<'a> {
-    problem: &'a Problem,
-    nominal: &'a Lqr,
-    lambda: f64,
-    v_inv: Mat,
-    r_inv: Mat,
+    fixed: Fixed<'a>,
     r_hat: Mat,
-    ctc: Mat,
-    g: Mat,
-    q: Mat,
     trace_pstar_v: f64,
 }
 
-/// A gain evaluated by Stein equations.
-#[derive(Debug, Clone)]
-struct Evaluated {
-    k: Mat,
-    /// `P(K)` and `W_eps(K)^-1` (`None` when `A + BK` is not Schur stable).
-    exact: Option<(Mat, Mat)>,
-    /// `T(K)` (NaN when not Schur stable).
-    t: f64,
-    /// `tr((P(K) - P*) V)` by identity (I2), without cancellation (inf when not Schur stable).
-    excess: f64,
-    feasible: bool,
-    trace_winv: Option<f64>,
-    gramian_eigenvalues: Vec<f64>,
-    weps_eigenvalues: Vec<f64>,
-}
-
 impl<'a> Context<'a> {
-    fn new(
-        problem: &'a Problem,
-        nominal: &'a Lqr,
-        lambda: f64,
-        epsilon: f64,
-    ) -> Result<Self, DesignError> {
-        let n = problem.n();
-        let inv = |m: &Mat, what| {
-            linalg::psd::spd_inverse(m)
-                .ok_or(DesignError::NotPositiveDefinite { what, context: "" })
-        };
-        let ctc = linalg::symmetrize(&(problem.c.transpose() * &problem.c));
-        Ok(Self {
-            problem,
-            nominal,
-            lambda,
-            v_inv: inv(&problem.v, "V")?,
-            r_inv: inv(&problem.r, "R")?,
-            r_hat: metrics::discrete_r_hat(problem, &nominal.p),
-            g: &ctc + Mat::identity(n, n) * epsilon,
-            ctc,
-            q: linalg::symmetrize(&problem.q),
-            trace_pstar_v: (&nominal.p * &problem.v).trace(),
-        })
+    fn new(fixed: Fixed<'a>) -> Self {
+        let (problem, p_star) = (fixed.problem, &fixed.nominal.p);
+        Self {
+            r_hat: metrics::discrete_r_hat(problem, p_star),
+            trace_pstar_v: (p_star * &problem.v).trace(),
+            fixed,
+        }
     }
 
+    /// Evaluate a gain by Stein equations: `P(K)` (through `P~`, identity (I2), without
+    /// cancellation), `W`, `W_eps` and `Y = W_eps^-1` (kept exactly symmetric: it is the next
+    /// linearisation point).
     fn evaluate(&self, k: &Mat) -> Evaluated {
-        let bad = || Evaluated {
-            k: k.clone(),
-            exact: None,
-            t: f64::NAN,
-            excess: f64::INFINITY,
-            feasible: false,
-            trace_winv: None,
-            gramian_eigenvalues: Vec::new(),
-            weps_eigenvalues: Vec::new(),
-        };
-        let pr = self.problem;
+        let f = &self.fixed;
+        let pr = f.problem;
         let m = &pr.a + &pr.b * k;
         let Ok((fwd, adj)) = SteinSolver::pair(&m) else {
-            return bad();
+            return Evaluated::unstable(k);
         };
         if !fwd.is_schur_stable() {
-            return bad();
+            return Evaluated::unstable(k);
         }
-        let rhs = metrics::lemma1_rhs(k, &self.nominal.k, &self.r_hat);
-        let (Ok(pt), Ok(w), Ok(we)) = (adj.solve(&rhs), adj.solve(&self.ctc), adj.solve(&self.g))
+        let rhs = metrics::lemma1_rhs(k, &f.nominal.k, &self.r_hat);
+        let (Ok(pt), Ok(w), Ok(we)) = (adj.solve(&rhs), adj.solve(&f.ctc), adj.solve(&f.g_eps))
         else {
-            return bad();
+            return Evaluated::unstable(k);
         };
         let Some(y) = linalg::psd::spd_inverse(&linalg::symmetrize(&we.x)) else {
-            return bad();
+            return Evaluated::unstable(k);
         };
-        let excess = (&pt.x * &pr.v).trace();
-        let n = pr.n();
-        Evaluated {
-            k: k.clone(),
-            t: (&y * &self.v_inv).trace(),
-            exact: Some((
-                linalg::symmetrize(&(&self.nominal.p + &pt.x)),
-                linalg::symmetrize(&y),
-            )),
-            excess,
-            feasible: excess <= self.lambda * (1.0 + FEASIBILITY_TOLERANCE),
-            trace_winv: metrics::trace_inverse(&w.x, &Mat::identity(n, n)),
-            gramian_eigenvalues: linalg::sym_eigenvalues(&w.x),
-            weps_eigenvalues: linalg::sym_eigenvalues(&we.x),
-        }
+        Evaluated::stable(f, k, [&pt.x, &w.x, &we.x], y, true)
     }
 
-    /// A feasible point `K* + s (K - K*)` with `s` as close to 1 as a short ladder finds.
+    /// [`Fixed::pull_inside`] by this run's evaluation.
     fn pull_inside(&self, k: &Mat) -> Option<(f64, Evaluated)> {
-        let d = k - &self.nominal.k;
-        (1..=10).rev().find_map(|e| {
-            let s = 1.0 - 10f64.powi(-e);
-            let ev = self.evaluate(&(&self.nominal.k + &d * s));
-            ev.feasible.then_some((s, ev))
-        })
+        self.fixed.pull_inside(k, |k| self.evaluate(k))
     }
 }
 
@@ -220,7 +156,7 @@ fn subproblem(
     settings: &SdpSettings,
     budget: &Budget,
 ) -> Result<SubSolution, String> {
-    let pr = ctx.problem;
+    let pr = ctx.fixed.problem;
     let (n, m) = (pr.n(), pr.m());
     let sdp = |e: crate::sdp::SdpError| e.to_string();
     let (s, s_inv) = root_pair(y_j).ok_or("Y_j is not positive definite")?;
@@ -235,7 +171,10 @@ fn subproblem(
     // Y-LMI: [[2I - Y^ - S G S, M_y'], [M_y, Y^]] ⪰ 0, M_y = S^-1 (A + BK) S.
     let my = (&(&s_inv * &pr.b) * &ke).right_mul(&s) + &(&s_inv * &pr.a * &s);
     let my_t = my.transpose();
-    let top_y = (-&ye).add_const(&linalg::symmetrize(&(&eye * 2.0 - &s * &ctx.g * &s)), 1.0);
+    let top_y = (-&ye).add_const(
+        &linalg::symmetrize(&(&eye * 2.0 - &s * &ctx.fixed.g_eps * &s)),
+        1.0,
+    );
     let lmi_y = MatExpr::block(&[
         &[Block::Expr(&top_y), Block::Expr(&my_t)],
         &[Block::Expr(&my), Block::Expr(&ye)],
@@ -248,9 +187,12 @@ fn subproblem(
     let mp_t = mp.transpose();
     let khat = ke.right_mul(&rp_inv);
     let khat_t = khat.transpose();
-    let top_p = pe.add_const(&linalg::symmetrize(&(&rp_inv * &ctx.q * &rp_inv)), -1.0);
+    let top_p = pe.add_const(
+        &linalg::symmetrize(&(&rp_inv * &ctx.fixed.q * &rp_inv)),
+        -1.0,
+    );
     let mid_p = (-&pe).add_const(&(&eye * 2.0), 1.0);
-    let r_inv = linalg::symmetrize(&ctx.r_inv);
+    let r_inv = linalg::symmetrize(&ctx.fixed.r_inv);
     let lmi_p = MatExpr::block(&[
         &[
             Block::Expr(&top_p),
@@ -265,9 +207,9 @@ fn subproblem(
     // tr((P - P*) V) <= lambda (1 - margin); maximise tr(Y V^-1).
     let excess = pe.dot(&linalg::symmetrize(&(&rp * &pr.v * &rp))) - ctx.trace_pstar_v;
     model
-        .less_eq(excess, ctx.lambda * (1.0 - margin))
+        .less_eq(excess, ctx.fixed.lambda * (1.0 - margin))
         .map_err(sdp)?;
-    let weight = linalg::symmetrize(&(&s * &ctx.v_inv * &s));
+    let weight = linalg::symmetrize(&(&s * &ctx.fixed.v_inv * &s));
     model.maximise(ye.dot(&weight)).map_err(sdp)?;
     let sol = model
         .solve_cancellable(&budget.sdp_settings(settings), budget.token())
@@ -283,30 +225,9 @@ fn subproblem(
     }
     Ok(SubSolution {
         k,
-        ccp_objective: (&y * &ctx.v_inv).trace(),
+        ccp_objective: (&y * &ctx.fixed.v_inv).trace(),
         sol,
     })
-}
-
-/// The retry ladder: the settings as given, then 100x static regularisation, then also 100x
-/// looser tolerances (at most `retries` retries).
-fn attempts(settings: &CcpSettings) -> Vec<(SdpSettings, &'static str)> {
-    let base = settings.sdp.clone();
-    let mut strong = base.with_static_regularization(base.static_regularization * 100.0);
-    strong.max_iter = strong.max_iter.max(400);
-    let mut loose = strong.clone();
-    loose.eps_abs *= 100.0;
-    loose.eps_rel *= 100.0;
-    loose.eps_feas *= 100.0;
-    let ladder = [
-        (base, ""),
-        (strong, "100x static regularisation"),
-        (loose, "100x static regularisation, 100x tolerances"),
-    ];
-    ladder
-        .into_iter()
-        .take(1 + settings.retries.min(2))
-        .collect()
 }
 
 /// Solve one subproblem down the retry ladder; an answer is accepted when, recomputed from its
@@ -320,13 +241,13 @@ fn solve_subproblem(
     j: usize,
     budget: &Budget,
 ) -> Result<(SubSolution, Evaluated, usize), (String, usize)> {
-    let Some((p_j, y_j)) = &lin.exact else {
+    let (Some(p_j), Some(y_j)) = (&lin.p, &lin.y) else {
         return Err(("the linearisation point is not Schur stable".into(), 0));
     };
     let tol = settings.acceptance_tolerance;
     let mut ip = 0usize;
     let mut last = String::new();
-    for (attempt, (s, what)) in attempts(settings).into_iter().enumerate() {
+    for (attempt, (s, what)) in sdp_ladder(settings).into_iter().enumerate() {
         if let Some(why) = budget.interrupted() {
             return Err((format!("{why:?}"), ip));
         }
@@ -339,22 +260,8 @@ fn solve_subproblem(
         };
         ip += sub.sol.iterations as usize;
         let ev = ctx.evaluate(&sub.k);
-        let insane = if ev.exact.is_none() {
-            Some("A + BK is not Schur stable".to_string())
-        } else if ev.excess > ctx.lambda * (1.0 + tol) {
-            Some(format!(
-                "tr((P(K) - P*) V) = {:.6e} exceeds lambda",
-                ev.excess
-            ))
-        } else if sub.ccp_objective > ev.t * (1.0 + tol) {
-            Some(format!(
-                "tr(Y V^-1) = {:.6e} exceeds T(K) = {:.6e}",
-                sub.ccp_objective, ev.t
-            ))
-        } else {
-            None
-        };
-        if let Some(why) = insane {
+        let unstable = "A + BK is not Schur stable";
+        if let Some(why) = ctx.fixed.defect(&ev, sub.ccp_objective, tol, unstable) {
             last = format!(
                 "status {} but the answer is inaccurate: {why}",
                 sub.sol.status
@@ -405,7 +312,7 @@ pub fn solve_budgeted(
     check_positive("lambda", lambda)?;
     settings.validate()?;
     let start = Instant::now();
-    let ctx = Context::new(problem, nominal, lambda, settings.epsilon)?;
+    let ctx = Context::new(Fixed::new(problem, nominal, lambda, settings)?);
     let mut notes = vec![format!(
         "{}: the discrete convex-concave procedure of docs/discrete-time.md (d) \
          (src/design/discrete_ccp.rs; the analogue of Algorithm 2)",
@@ -413,59 +320,36 @@ pub fn solve_budgeted(
     )];
     let mut history: Vec<IterationRecord> = Vec::new();
     let mut push = |history: &mut Vec<IterationRecord>, ev: &Evaluated| {
-        let rec = IterationRecord {
-            iteration: history.len(),
-            trace_y: ev.exact.as_ref().map(|(_, y)| y.trace()),
-            t: ev.t,
-            trace_winv: ev.trace_winv,
-            gramian_eigenvalues: ev.gramian_eigenvalues.clone(),
-            weps_eigenvalues: ev.weps_eigenvalues.clone(),
-            lq_excess: ev.excess,
-            feasible: ev.feasible,
-            seconds: start.elapsed().as_secs_f64(),
-        };
+        let trace_y = ev.y.as_ref().map(|y| y.trace());
+        let rec = ev.record(history.len(), trace_y, start.elapsed().as_secs_f64());
         on_iteration(&rec);
         history.push(rec);
     };
 
     let e0 = ctx.evaluate(&nominal.k);
-    if e0.exact.is_none() || !e0.feasible {
+    if e0.y.is_none() || !e0.feasible {
         return Err(DesignError::NominalGramian);
     }
     push(&mut history, &e0);
     let mut lin = e0.clone();
     let mut best = e0;
     let mut best_note: Option<String> = None;
-    let mut ip_total = 0usize;
-    let mut residuals = (None, None);
-    let mut status = Status::MaxIterations;
-    let mut ccp_iterations = 0usize;
+    let mut tally = Tally::new();
     for j in 1..=settings.max_iterations {
         if let Some(why) = budget.interrupted() {
-            status = why.into();
+            tally.status = why.into();
             break;
         }
         let (sub, ev, ip) = match solve_subproblem(&ctx, settings, &lin, &mut notes, j, budget) {
             Ok(x) => x,
-            Err((msg, ip)) => {
-                ip_total += ip;
-                if let Some(why) = budget.interrupted() {
-                    status = why.into();
-                    break;
-                }
-                if j == 1 {
-                    return Err(DesignError::FirstSubproblem { reason: msg });
-                }
-                notes.push(format!(
-                    "subproblem {j} failed: {msg}; returning the best feasible iterate"
-                ));
-                status = Status::SolverFailedAfterProgress;
+            Err(failure) => {
+                tally.failed(j, failure, budget, &mut notes, |msg| {
+                    format!("subproblem {j} failed: {msg}; returning the best feasible iterate")
+                })?;
                 break;
             }
         };
-        ip_total += ip;
-        ccp_iterations = j;
-        residuals = (Some(sub.sol.primal_residual), Some(sub.sol.dual_residual));
+        tally.solved(j, ip, &sub.sol);
         // A hair over the budget: pull toward K* (the next point must be feasible).
         let (next, pulled) = if ev.feasible {
             (ev, None)
@@ -478,52 +362,29 @@ pub fn solve_budgeted(
                          is feasible; returning the best feasible iterate",
                         ev.excess
                     ));
-                    status = Status::SolverFailedAfterProgress;
+                    tally.status = Status::SolverFailedAfterProgress;
                     break;
                 }
             }
         };
         push(&mut history, &next);
-        let change = match (&next.exact, &lin.exact) {
-            (Some((_, y1)), Some((_, y0))) => (y1.trace() - y0.trace()).abs(),
+        let change = match (&next.y, &lin.y) {
+            (Some(y1), Some(y0)) => (y1.trace() - y0.trace()).abs(),
             _ => f64::INFINITY,
         };
-        let trace_y = next.exact.as_ref().map_or(f64::NAN, |(_, y)| y.trace());
+        let trace_y = next.y.as_ref().map_or(f64::NAN, |y| y.trace());
         if next.t > best.t {
-            best_note = pulled.map(|(s, excess)| {
-                format!(
-                    "the returned gain is iterate {j} pulled toward K* by s = {s} (excess \
-                     {excess:.6e} > lambda before)"
-                )
-            });
+            best_note = pulled.map(|(s, excess)| pulled_note(j, s, excess));
             best = next.clone();
         }
         lin = next;
-        let relative_ok = settings
-            .relative_delta
-            .is_some_and(|r| change < r * trace_y.abs());
-        if change < settings.delta || relative_ok {
-            status = Status::Converged;
+        if settings.converged(change, trace_y) {
+            tally.status = Status::Converged;
             break;
         }
     }
-    if status == Status::MaxIterations {
-        notes.push(format!(
-            "stopped at the iteration limit ({}) before |tr(Y_j - Y_j-1)| < delta = {:e}",
-            settings.max_iterations, settings.delta
-        ));
-    }
-    if status == Status::Cancelled {
-        notes.push(format!(
-            "cancelled after {ccp_iterations} CCP iterations; returning the best feasible iterate"
-        ));
-    }
-    if status == Status::TimeLimit {
-        notes.push(format!(
-            "time limit reached after {ccp_iterations} CCP iterations; returning the best \
-             feasible iterate (K* when no subproblem finished)"
-        ));
-    }
+    tally.stop_notes(settings, &mut notes);
+    let ccp_iterations = tally.ccp_iterations;
     notes.push(format!(
         "{ccp_iterations} CCP iterations (solver.iterations counts interior-point iterations); \
          T = {:.9e}, T(K*) = {:.9e}",
@@ -533,24 +394,5 @@ pub fn solve_budgeted(
     if let Some(n) = best_note {
         notes.push(n);
     }
-    let metrics = metrics::evaluate(problem, nominal, &best.k, Some(settings.epsilon))?;
-    let slack = lambda - metrics.lq_excess;
-    Ok(DesignResult {
-        objective: Objective::TraceInverse,
-        method: Method::Ccp,
-        lambda,
-        status,
-        constraint_slack: slack,
-        dual_multiplier: None,
-        solver: SolverInfo {
-            iterations: ip_total,
-            primal_residual: residuals.0,
-            dual_residual: residuals.1,
-            solve_seconds: start.elapsed().as_secs_f64(),
-            riccati_solves: None,
-        },
-        metrics,
-        history: Some(history),
-        notes,
-    })
+    tally.result(&ctx.fixed, settings, &best, history, notes, start)
 }

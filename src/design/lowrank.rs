@@ -14,13 +14,13 @@
 //! `evidence.low_rank` holds every solve's recomputed residual, rank and iteration count.
 
 use super::spec::DesignSpec;
-use super::{DesignError, DesignResult, Method, Objective, SolverInfo, Status};
+use super::{DesignError, DesignResult, Method, Objective, SolverInfo};
 use crate::Mat;
 use crate::lowrank::dual::{self, LowRankDualSettings, LowRankEvidence, LowRankGain};
 use crate::lowrank::{LowRankProblem, RadiSettings};
 use crate::lqr::Lqr;
 use crate::model::{LoadedProblem, Problem, SparseProblem};
-use crate::verdict::{RESIDUAL_LIMIT, Reason, Verdict};
+use crate::verdict::{Reason, Verdict};
 use serde::Serialize;
 
 /// A design of a loaded problem: dense ([`DesignResult`]) or low-rank ([`LowRankResult`]).
@@ -118,30 +118,16 @@ pub(super) fn solve_dense(
     let lr = crate::model::sparse::low_rank_of(problem)?;
     let lr_nominal = dual::lqr(&lr, &settings.radi)?;
     let d = dual::solve(&lr, &lr_nominal, lambda, &settings)?;
-    let m = crate::metrics::evaluate(problem, nominal, &d.k, Some(spec.epsilon))?;
-    let slack = lambda - m.lq_excess;
-    let mut status = d.status;
     let mut notes = d.notes;
     notes.push(format!(
         "low-rank dual search (largest low-rank residual {:.2e}); the metrics are recomputed \
          from K by the dense solvers",
         d.evidence.max_residual
     ));
-    if status == Status::Converged && slack < -1e-7 * lambda.max(nominal.cost * 1e-12) {
-        status = Status::NotCertified;
-        notes.push(format!("constraint violated: slack {slack:.3e}"));
-    }
-    Ok(DesignResult {
-        objective: Objective::Trace,
-        method: Method::DualLowRank,
-        lambda,
-        status,
-        constraint_slack: slack,
-        dual_multiplier: d.dual_multiplier,
-        solver: SolverInfo::dual(d.iterations, d.solve_seconds, d.riccati_solves),
-        metrics: m,
-        history: None,
-        notes,
+    let method = Method::DualLowRank;
+    let run = super::root::Problem1Run::new((problem, nominal), lambda, Some(spec.epsilon), method);
+    run.result(&d.k, d.dual_multiplier, d.status, notes, || {
+        SolverInfo::dual(d.iterations, d.solve_seconds, d.riccati_solves)
     })
 }
 
@@ -230,19 +216,15 @@ impl LowRankGainEvidence {
     }
 
     /// The checks of [`crate::verdict`] this evidence fails: residuals at most
-    /// [`RESIDUAL_LIMIT`] (NaN fails), the two routes to `J_s` in agreement.
+    /// [`RESIDUAL_LIMIT`](crate::verdict::RESIDUAL_LIMIT) (NaN fails), the two routes to `J_s` in agreement.
     pub fn check(&self) -> Vec<Reason> {
-        let mut reasons = Vec::new();
-        if !(self.riccati_residual <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::RiccatiResidual {
-                value: self.riccati_residual,
-            });
-        }
-        if !(self.lyapunov_residual <= RESIDUAL_LIMIT) {
-            reasons.push(Reason::LyapunovResidual {
-                value: self.lyapunov_residual,
-            });
-        }
+        let mut reasons: Vec<Reason> = [
+            Reason::riccati_residual(self.riccati_residual),
+            Reason::lyapunov_residual(self.lyapunov_residual),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
         if !(self.low_rank.cost_consistency <= 1e-6) {
             reasons.push(Reason::Check {
                 what: format!(

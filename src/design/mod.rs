@@ -13,6 +13,7 @@
 //! Every method returns a [`DesignResult`]: the gain, its metrics recomputed from `K` by Lyapunov
 //! solves (never read off solver variables), and the evidence.
 
+mod ccp_common;
 pub mod discrete;
 pub mod discrete_ccp;
 pub mod discrete_gradient;

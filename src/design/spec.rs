@@ -295,46 +295,54 @@ pub fn solve_with(
         budget: budget.clone(),
         ..spec.dual_settings()
     };
-    if problem.is_discrete() {
-        let method = discrete_method(spec);
-        check_available(problem, method)?;
-        return match method {
-            Method::Sdp => {
-                super::discrete::solve_sdp(problem, nominal, lambda, &spec.sdp_settings(), &budget)
-            }
-            Method::Gradient => super::discrete_gradient::solve(
-                problem,
-                nominal,
-                lambda,
-                &budgeted_gradient(spec, &budget),
-            ),
-            Method::Ccp => super::discrete_ccp::solve_budgeted(
+    // Each method has a continuous and a discrete solver of the same signature; the discrete
+    // method was checked available above (the low-rank search is continuous only).
+    let discrete = problem.is_discrete();
+    let method = if discrete {
+        discrete_method(spec)
+    } else {
+        spec.method()
+    };
+    match method {
+        Method::DualLowRank => super::lowrank::solve_dense(problem, nominal, lambda, spec, &budget),
+        Method::Dual => {
+            let solve = if discrete {
+                super::discrete::solve_dual
+            } else {
+                trace_dual::solve
+            };
+            solve(problem, nominal, lambda, &dual)
+        }
+        Method::Sdp => {
+            let solve = if discrete {
+                super::discrete::solve_sdp
+            } else {
+                trace_sdp::solve_budgeted
+            };
+            solve(problem, nominal, lambda, &spec.sdp_settings(), &budget)
+        }
+        Method::Ccp => {
+            let solve = if discrete {
+                super::discrete_ccp::solve_budgeted
+            } else {
+                trace_inverse_ccp::solve_budgeted
+            };
+            solve(
                 problem,
                 nominal,
                 lambda,
                 &spec.ccp_settings(),
                 on_iteration,
                 &budget,
-            ),
-            _ => super::discrete::solve_dual(problem, nominal, lambda, &dual),
-        };
-    }
-    match spec.method() {
-        Method::DualLowRank => super::lowrank::solve_dense(problem, nominal, lambda, spec, &budget),
-        Method::Dual => trace_dual::solve(problem, nominal, lambda, &dual),
-        Method::Sdp => {
-            trace_sdp::solve_budgeted(problem, nominal, lambda, &spec.sdp_settings(), &budget)
+            )
         }
-        Method::Ccp => trace_inverse_ccp::solve_budgeted(
-            problem,
-            nominal,
-            lambda,
-            &spec.ccp_settings(),
-            on_iteration,
-            &budget,
-        ),
         Method::Gradient => {
-            gradient::solve(problem, nominal, lambda, &budgeted_gradient(spec, &budget))
+            let solve = if discrete {
+                super::discrete_gradient::solve
+            } else {
+                gradient::solve
+            };
+            solve(problem, nominal, lambda, &budgeted_gradient(spec, &budget))
         }
     }
 }

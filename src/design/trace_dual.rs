@@ -45,17 +45,13 @@
 //! the cold solver). Any failure of a warm start falls back to the plain `X`, then to the cold
 //! solver.
 
-use super::{
-    DesignError, DesignResult, DualSearchError, Method, Objective, SolverInfo, Status,
-    check_positive,
-};
+use super::root::{BLIND_ADVERSARY, Problem1Run, multiplier_range};
+use super::{DesignError, DesignResult, DualSearchError, Method, Status, check_positive};
 use crate::Mat;
 use crate::linalg::dense::matmul;
 use crate::linalg::{self, LinalgError, LyapunovSolver};
 use crate::lqr::Lqr;
-use crate::metrics;
 use crate::model::Problem;
-use std::time::Instant;
 
 /// Settings of the dual search.
 #[derive(Debug, Clone)]
@@ -179,37 +175,18 @@ pub fn solve(
     settings: &DualSettings,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
-    let start = Instant::now();
+    let run = Problem1Run::new((problem, nominal), lambda, settings.epsilon, Method::Dual);
     let mut solves = 0usize;
     let mut notes = Vec::new();
-    let ctc = problem.c.transpose() * &problem.c;
-    let cnorm = linalg::spectral_norm(&ctc);
-    if cnorm == 0.0 {
-        notes.push("C = 0: the adversary sees nothing and K* is optimal".to_string());
-        return finish(
-            problem,
-            nominal,
-            lambda,
-            settings,
-            nominal.k.clone(),
-            None,
-            Status::Converged,
-            (0, 0, start),
-            notes,
-        );
-    }
-    let qnorm = linalg::spectral_norm(&problem.q);
-    let scale = if qnorm > 0.0 { cnorm / qnorm } else { cnorm };
-    let (s_lo, s_hi) = ((scale / settings.range).ln(), (scale * settings.range).ln());
-    if !(s_lo.is_finite() && s_hi.is_finite() && s_lo < s_hi) {
-        // Also guards the bracketing loops below, which step s by 2 until they pass s_hi.
-        return Err(DesignError::DualSearch(DualSearchError::RangeNotFinite {
-            lo: scale / settings.range,
-            hi: scale * settings.range,
-            scale,
-            range: settings.range,
-        }));
-    }
+    // The Riccati solves count the nominal one.
+    let finish = |k: &Mat, nu, status, (solves, iterations): (usize, usize), notes| {
+        run.dual(k, nu, status, (solves + 1, iterations), notes)
+    };
+    let (ctc, range) = multiplier_range(problem, settings.range)?;
+    let Some((scale, s_lo, s_hi)) = range else {
+        notes.push(BLIND_ADVERSARY.to_string());
+        return finish(&nominal.k, None, Status::Converged, (0, 0), notes);
+    };
     let r_inv = linalg::psd::spd_inverse(&problem.r).ok_or(LinalgError::Singular { what: "R" })?;
     let data = Data {
         problem,
@@ -241,13 +218,16 @@ pub fn solve(
         seen.push((s, p.x.clone(), p.dxds.clone()));
         Ok(p)
     };
-    let inactive = |pb: &Point, notes: &mut Vec<String>| {
+    // The constraint never binds in the range: the bottom point, with a note.
+    let inactive = |pb: &Point, solves, iterations, mut notes: Vec<String>| {
         notes.push(format!(
             "the performance constraint is inactive in the search range: the excess reached \
              only {:.6e} < lambda = {lambda:e} at nu = {:.3e}; the returned gain is that point \
              (tr(W V) keeps decreasing as nu -> 0)",
             pb.excess, pb.nu
         ));
+        let status = Status::ConstraintInactive;
+        finish(&pb.k, Some(pb.nu), status, (solves, iterations), notes)
     };
 
     // Safeguarded Newton on s. f decreases in s: `lo` has f >= 0 (s below the root), `hi` f <= 0.
@@ -273,10 +253,7 @@ pub fn solve(
                 .cloned();
             let status = super::root::stopped_status(why, feasible.is_some(), &mut notes);
             let (k, nu) = feasible.map_or((nominal.k.clone(), None), |p| (p.k, Some(p.nu)));
-            let counts = (solves, iterations, start);
-            return finish(
-                problem, nominal, lambda, settings, k, nu, status, counts, notes,
-            );
+            return finish(&k, nu, status, (solves, iterations), notes);
         }
         // Close to the root the last Newton step is taken on the gain to first order,
         // `K + (dK/ds) ds` with `dK/ds = -R^-1 B' dX/ds`, when the quadratic remainder
@@ -368,19 +345,7 @@ pub fn solve(
                     -2.0
                 };
                 if cur.s <= s_lo {
-                    inactive(&cur, &mut notes);
-                    let (k, nu) = (cur.k.clone(), cur.nu);
-                    return finish(
-                        problem,
-                        nominal,
-                        lambda,
-                        settings,
-                        k,
-                        Some(nu),
-                        Status::ConstraintInactive,
-                        (solves, iterations, start),
-                        notes,
-                    );
+                    return inactive(&cur, solves, iterations, notes);
                 }
                 (cur.s + st).max(s_lo)
             }
@@ -390,19 +355,7 @@ pub fn solve(
             Ok(p) => cur = p,
             Err(_) if lo.is_none() => {
                 // The CARE became unsolvable toward nu -> 0: the constraint never binds.
-                inactive(&cur, &mut notes);
-                let (k, nu) = (cur.k.clone(), cur.nu);
-                return finish(
-                    problem,
-                    nominal,
-                    lambda,
-                    settings,
-                    k,
-                    Some(nu),
-                    Status::ConstraintInactive,
-                    (solves, iterations, start),
-                    notes,
-                );
+                return inactive(&cur, solves, iterations, notes);
             }
             Err(e) => return Err(e.into()),
         }
@@ -422,18 +375,7 @@ pub fn solve(
             iterations += its;
             if let Some(why) = why {
                 let status = super::root::stopped_status(why, true, &mut notes);
-                let counts = (solves, iterations, start);
-                return finish(
-                    problem,
-                    nominal,
-                    lambda,
-                    settings,
-                    b.k,
-                    Some(b.nu),
-                    status,
-                    counts,
-                    notes,
-                );
+                return finish(&b.k, Some(b.nu), status, (solves, iterations), notes);
             }
             best = b;
             converged = ok;
@@ -447,53 +389,5 @@ pub fn solve(
         }
     }
     let status = super::root::search_status(converged, iterations, best.excess, lambda, &mut notes);
-    finish(
-        problem,
-        nominal,
-        lambda,
-        settings,
-        best.k,
-        Some(best.nu),
-        status,
-        (solves, iterations, start),
-        notes,
-    )
-}
-
-#[allow(clippy::too_many_arguments)]
-fn finish(
-    problem: &Problem,
-    nominal: &Lqr,
-    lambda: f64,
-    settings: &DualSettings,
-    k: Mat,
-    nu: Option<f64>,
-    mut status: Status,
-    (solves, iterations, start): (usize, usize, Instant),
-    mut notes: Vec<String>,
-) -> Result<DesignResult, DesignError> {
-    let m = metrics::evaluate(problem, nominal, &k, settings.epsilon)?;
-    let slack = lambda - m.lq_excess;
-    if status == Status::Converged && slack < -1e-7 * lambda.max(nominal.cost * 1e-12) {
-        status = Status::NotCertified;
-        notes.push(format!("constraint violated: slack {slack:.3e}"));
-    }
-    Ok(DesignResult {
-        objective: Objective::Trace,
-        method: Method::Dual,
-        lambda,
-        status,
-        constraint_slack: slack,
-        dual_multiplier: nu,
-        solver: SolverInfo {
-            iterations,
-            primal_residual: None,
-            dual_residual: None,
-            solve_seconds: start.elapsed().as_secs_f64(),
-            riccati_solves: Some(solves + 1),
-        },
-        metrics: m,
-        history: None,
-        notes,
-    })
+    finish(&best.k, Some(best.nu), status, (solves, iterations), notes)
 }

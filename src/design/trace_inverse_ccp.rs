@@ -43,8 +43,9 @@
 //! `tr((P(K) - P*) V) <= lambda (1 + 1e-9)`). An iterate that the conic solver leaves a hair over
 //! the budget is pulled toward `K*` (`K* + s (K - K*)`, `s` close to 1) to make it feasible.
 
+use super::ccp_common::{Evaluated, Fixed, Tally, pulled_note, sdp_ladder};
 use super::{Budget, CancelToken, check_positive};
-use super::{DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status};
+use super::{DesignError, DesignResult, IterationRecord, Status};
 use crate::Mat;
 use crate::linalg::{self, LyapunovSolver};
 use crate::lqr::Lqr;
@@ -178,132 +179,45 @@ impl Default for CcpSettings {
     }
 }
 
-/// The fixed data of one run.
+/// The fixed data of one run, and `G^{1/2}` for LMI2.
 struct Context<'a> {
-    problem: &'a Problem,
-    nominal: &'a Lqr,
-    lambda: f64,
-    v_inv: Mat,
-    ctc: Mat,
-    g_eps: Mat,
+    fixed: Fixed<'a>,
     g_sqrt: Mat,
-    r_inv: Mat,
-    q: Mat,
-}
-
-/// A gain evaluated by Lyapunov solves.
-#[derive(Debug, Clone)]
-struct Evaluated {
-    k: Mat,
-    /// `P(K)` (`None` when `A + BK` is not Hurwitz).
-    p: Option<Mat>,
-    /// `W_eps(K)^-1`.
-    y: Option<Mat>,
-    /// `T(K) = tr(W_eps^-1 V^-1)` (NaN when not Hurwitz).
-    t: f64,
-    /// `tr((P(K) - P*) V)` (inf when not Hurwitz).
-    excess: f64,
-    feasible: bool,
-    trace_winv: Option<f64>,
-    gramian_eigenvalues: Vec<f64>,
-    weps_eigenvalues: Vec<f64>,
 }
 
 impl<'a> Context<'a> {
-    fn new(
-        problem: &'a Problem,
-        nominal: &'a Lqr,
-        lambda: f64,
-        epsilon: f64,
-    ) -> Result<Self, DesignError> {
-        let n = problem.n();
-        let v_inv =
-            linalg::psd::spd_inverse(&problem.v).ok_or(DesignError::NotPositiveDefinite {
-                what: "V",
-                context: "",
-            })?;
-        let r_inv =
-            linalg::psd::spd_inverse(&problem.r).ok_or(DesignError::NotPositiveDefinite {
-                what: "R",
-                context: "",
-            })?;
-        let ctc = linalg::symmetrize(&(problem.c.transpose() * &problem.c));
-        let g_eps = &ctc + Mat::identity(n, n) * epsilon;
-        let g_sqrt = linalg::sym_sqrt(&g_eps);
-        Ok(Self {
-            problem,
-            nominal,
-            lambda,
-            v_inv,
-            g_sqrt,
-            g_eps,
-            ctc,
-            r_inv,
-            q: linalg::symmetrize(&problem.q),
-        })
-    }
-
-    fn n(&self) -> usize {
-        self.problem.n()
+    fn new(fixed: Fixed<'a>) -> Self {
+        let g_sqrt = linalg::sym_sqrt(&fixed.g_eps);
+        Self { fixed, g_sqrt }
     }
 
     /// Evaluate a gain: `P(K)` (through Lemma 1's `P~`, without cancellation), `W`, `W_eps`.
     fn evaluate(&self, k: &Mat) -> Evaluated {
-        let bad = |k: &Mat| Evaluated {
-            k: k.clone(),
-            p: None,
-            y: None,
-            t: f64::NAN,
-            excess: f64::INFINITY,
-            feasible: false,
-            trace_winv: None,
-            gramian_eigenvalues: Vec::new(),
-            weps_eigenvalues: Vec::new(),
-        };
-        let pr = self.problem;
+        let f = &self.fixed;
+        let pr = f.problem;
         let Ok((m, _)) = metrics::stabilizing_closed_loop(&pr.a, &pr.b, k) else {
-            return bad(k);
+            return Evaluated::unstable(k);
         };
         let Ok(solver) = LyapunovSolver::adjoint(&m) else {
-            return bad(k);
+            return Evaluated::unstable(k);
         };
-        let rhs = metrics::lemma1_rhs(k, &self.nominal.k, &pr.r);
+        let rhs = metrics::lemma1_rhs(k, &f.nominal.k, &pr.r);
         let (Ok(pt), Ok(w), Ok(we)) = (
             solver.solve(&rhs),
-            solver.solve(&self.ctc),
-            solver.solve(&self.g_eps),
+            solver.solve(&f.ctc),
+            solver.solve(&f.g_eps),
         ) else {
-            return bad(k);
+            return Evaluated::unstable(k);
         };
         let Some(y) = linalg::psd::spd_inverse(&we.x) else {
-            return bad(k);
+            return Evaluated::unstable(k);
         };
-        let excess = (&pt.x * &pr.v).trace();
-        let n = self.n();
-        Evaluated {
-            k: k.clone(),
-            p: Some(linalg::symmetrize(&(&self.nominal.p + &pt.x))),
-            t: (&y * &self.v_inv).trace(),
-            y: Some(y),
-            excess,
-            feasible: excess <= self.lambda * (1.0 + FEASIBILITY_TOLERANCE),
-            trace_winv: metrics::trace_inverse(&w.x, &Mat::identity(n, n)),
-            gramian_eigenvalues: linalg::sym_eigenvalues(&w.x),
-            weps_eigenvalues: linalg::sym_eigenvalues(&we.x),
-        }
+        Evaluated::stable(f, k, [&pt.x, &w.x, &we.x], y, false)
     }
 
-    /// A feasible point `K* + s (K - K*)` with `s` as close to 1 as a short ladder finds.
+    /// [`Fixed::pull_inside`] by this run's evaluation.
     fn pull_inside(&self, k: &Mat) -> Option<(f64, Evaluated)> {
-        let d = k - &self.nominal.k;
-        for e in (1..=10).rev() {
-            let s = 1.0 - 10f64.powi(-e);
-            let ev = self.evaluate(&(&self.nominal.k + &d * s));
-            if ev.feasible {
-                return Some((s, ev));
-            }
-        }
-        None
+        self.fixed.pull_inside(k, |k| self.evaluate(k))
     }
 }
 
@@ -345,7 +259,7 @@ fn build(
     wy: &Whitening,
     margin: f64,
 ) -> Result<(Model, Handles), DesignError> {
-    let pr = ctx.problem;
+    let pr = ctx.fixed.problem;
     let (n, m) = (pr.n(), pr.m());
     let sdp = |source: crate::sdp::SdpError| DesignError::Build {
         what: "(27)",
@@ -373,7 +287,7 @@ fn build(
     let d = (&spb * &dkk).right_mul(spi) - (&pe - &pj);
     let gtd = d.left_mul(&gj.transpose());
     let lj = (&gtd + gtd.transpose()) * 0.5;
-    let q_hat = wp.whiten(&ctx.q);
+    let q_hat = wp.whiten(&ctx.fixed.q);
     let top = (-&lj).add_const(
         &linalg::symmetrize(&(&q_hat - gj.transpose() * &gj * 0.5)),
         1.0,
@@ -386,7 +300,7 @@ fn build(
     let kt = khat.transpose();
     let f1 = (&mp + &pe) * (r2 * cp);
     let f1t = f1.transpose();
-    let neg_rinv = linalg::symmetrize(&(-&ctx.r_inv));
+    let neg_rinv = linalg::symmetrize(&(-&ctx.fixed.r_inv));
     let lmi1 = MatExpr::block(&[
         &[Block::Expr(&top), Block::Expr(&kt), Block::Expr(&f1t)],
         &[Block::Expr(&khat), Block::Const(&neg_rinv), Block::Zero],
@@ -410,7 +324,7 @@ fn build(
     let g_sqrt = if wy.s == Mat::identity(n, n) {
         ctx.g_sqrt.clone()
     } else {
-        linalg::sym_sqrt(&wy.unwhiten(&ctx.g_eps))
+        linalg::sym_sqrt(&wy.unwhiten(&ctx.fixed.g_eps))
     };
     let cy = wy.scalar.unwrap_or(1.0);
     let top2 = top2 * (cy * cy);
@@ -426,14 +340,14 @@ fn build(
     model.nsd(&lmi2).map_err(sdp)?;
 
     // tr((P - P*) V) <= lambda (1 - margin), P ⪰ 0, Y ⪰ 0; maximise tr(Y V^-1).
-    let excess = pe.dot(&wp.unwhiten(&pr.v)) - (&ctx.nominal.p * &pr.v).trace();
+    let excess = pe.dot(&wp.unwhiten(&pr.v)) - (&ctx.fixed.nominal.p * &pr.v).trace();
     model
-        .less_eq(excess, ctx.lambda * (1.0 - margin))
+        .less_eq(excess, ctx.fixed.lambda * (1.0 - margin))
         .map_err(sdp)?;
     model.psd(&pe).map_err(sdp)?;
     model.psd(&ye).map_err(sdp)?;
     model
-        .maximise(ye.dot(&wy.unwhiten(&ctx.v_inv)))
+        .maximise(ye.dot(&wy.unwhiten(&ctx.fixed.v_inv)))
         .map_err(sdp)?;
     Ok((
         model,
@@ -445,45 +359,25 @@ fn build(
     ))
 }
 
-/// One attempt of the retry ladder: solver settings and the splits to use.
+/// One attempt of the retry ladder: solver settings and the splits to use. The ladder of
+/// [`sdp_ladder`] in the given splits; then, as a third retry, the subproblem rescaled by the
+/// whitened split (unless it is already in use): another convex majorant that is tight at the
+/// same point, with every direction of `P` and `Y` balanced.
 fn attempts(settings: &CcpSettings) -> Vec<(SdpSettings, Split, Split, &'static str)> {
-    let base = settings.sdp.clone();
     let (sp, sy) = (settings.p_split, settings.split);
-    let mut out = vec![(base.clone(), sp, sy, "")];
-    let mut s = base.clone();
-    for k in 0..settings.retries {
-        match k {
-            0 => {
-                s = s.with_static_regularization(s.static_regularization * 100.0);
-                s.max_iter = s.max_iter.max(400);
-                out.push((s.clone(), sp, sy, "100x static regularisation"));
-            }
-            1 => {
-                s.eps_abs *= 100.0;
-                s.eps_rel *= 100.0;
-                s.eps_feas *= 100.0;
-                out.push((
-                    s.clone(),
-                    sp,
-                    sy,
-                    "100x static regularisation, 100x tolerances",
-                ));
-            }
-            _ if (sp, sy) != (Split::Whitened, Split::Whitened) => {
-                // A rescaled subproblem: the whitened split is another convex majorant that is
-                // tight at the same point, with every direction of P and Y balanced.
-                let mut r = base.clone();
-                r.max_iter = r.max_iter.max(400);
-                out.push((
-                    r,
-                    Split::Whitened,
-                    Split::Whitened,
-                    "rescaled (whitened split)",
-                ));
-                break;
-            }
-            _ => break,
-        }
+    let mut out: Vec<_> = sdp_ladder(settings)
+        .into_iter()
+        .map(|(s, what)| (s, sp, sy, what))
+        .collect();
+    if settings.retries >= 3 && (sp, sy) != (Split::Whitened, Split::Whitened) {
+        let mut r = settings.sdp.clone();
+        r.max_iter = r.max_iter.max(400);
+        out.push((
+            r,
+            Split::Whitened,
+            Split::Whitened,
+            "rescaled (whitened split)",
+        ));
     }
     out
 }
@@ -546,23 +440,11 @@ fn solve_subproblem(
         // Sanity of the answer against its own K: stabilizing, within budget, and
         // tr(Y V^-1) <= T(K) (LMI2 gives Y ⪯ W_eps(K)^-1), each up to `tol`.
         let ev = ctx.evaluate(&k);
-        let ccp_objective = (&y * &ctx.v_inv).trace();
-        let insane = if ev.p.is_none() {
-            Some("A + BK is not Hurwitz".to_string())
-        } else if ev.excess > ctx.lambda * (1.0 + tol) {
-            Some(format!(
-                "tr((P(K) - P*) V) = {:.6e} exceeds lambda",
-                ev.excess
-            ))
-        } else if ccp_objective > ev.t * (1.0 + tol) {
-            Some(format!(
-                "tr(Y V^-1) = {ccp_objective:.6e} exceeds T(K) = {:.6e}",
-                ev.t
-            ))
-        } else {
-            None
-        };
-        if let Some(why) = insane {
+        let ccp_objective = (&y * &ctx.fixed.v_inv).trace();
+        if let Some(why) = ctx
+            .fixed
+            .defect(&ev, ccp_objective, tol, "A + BK is not Hurwitz")
+        {
             last = format!(
                 "status {} but the answer is inaccurate: {why} (primal residual {:.2e}, dual \
                  residual {:.2e})",
@@ -639,21 +521,11 @@ pub fn solve_budgeted(
     check_positive("lambda", lambda)?;
     settings.validate()?;
     let start = Instant::now();
-    let ctx = Context::new(problem, nominal, lambda, settings.epsilon)?;
+    let ctx = Context::new(Fixed::new(problem, nominal, lambda, settings)?);
     let mut notes = Vec::new();
     let mut history: Vec<IterationRecord> = Vec::new();
     let mut push = |history: &mut Vec<IterationRecord>, ev: &Evaluated, trace_y: f64| {
-        let rec = IterationRecord {
-            iteration: history.len(),
-            trace_y: Some(trace_y),
-            t: ev.t,
-            trace_winv: ev.trace_winv,
-            gramian_eigenvalues: ev.gramian_eigenvalues.clone(),
-            weps_eigenvalues: ev.weps_eigenvalues.clone(),
-            lq_excess: ev.excess,
-            feasible: ev.feasible,
-            seconds: start.elapsed().as_secs_f64(),
-        };
+        let rec = ev.record(history.len(), Some(trace_y), start.elapsed().as_secs_f64());
         on_iteration(&rec);
         history.push(rec);
     };
@@ -673,45 +545,33 @@ pub fn solve_budgeted(
     let mut best = e0;
     let mut best_note: Option<String> = None;
 
-    let mut ip_total = 0usize;
-    let mut residuals = (None, None);
-    let mut status = Status::MaxIterations;
-    let mut ccp_iterations = 0usize;
+    let mut tally = Tally::new();
     let mut inaccurate_noted = false;
     let mut retried = 0usize;
     for j in 1..=settings.max_iterations {
         if let Some(why) = budget.interrupted() {
-            status = why.into();
+            tally.status = why.into();
             break;
         }
         let (sub, ev, ip) =
             match solve_subproblem(&ctx, settings, &lin, &mut notes, &mut retried, j, budget) {
                 Ok(x) => x,
-                Err((msg, ip)) => {
-                    ip_total += ip;
-                    if let Some(why) = budget.interrupted() {
-                        status = why.into();
-                        break;
-                    }
-                    if j == 1 {
-                        return Err(DesignError::FirstSubproblem { reason: msg });
-                    }
-                    notes.push(format!(
-                    "subproblem {j} failed after {} retries: {msg}; returning the best feasible \
-                     iterate",
-                    settings.retries
-                ));
-                    status = Status::SolverFailedAfterProgress;
+                Err(failure) => {
+                    tally.failed(j, failure, budget, &mut notes, |msg| {
+                        format!(
+                            "subproblem {j} failed after {} retries: {msg}; returning the best \
+                             feasible iterate",
+                            settings.retries
+                        )
+                    })?;
                     break;
                 }
             };
-        ip_total += ip;
-        ccp_iterations = j;
-        residuals = (Some(sub.sol.primal_residual), Some(sub.sol.dual_residual));
+        tally.solved(j, ip, &sub.sol);
         let trace_y = sub.y.trace();
         push(&mut history, &ev, trace_y);
         // Exact subproblems give tr(Y V^-1) <= T(K) (Y ⪯ W_eps(K)^-1); say when that fails.
-        let ccp_objective = (&sub.y * &ctx.v_inv).trace();
+        let ccp_objective = (&sub.y * &ctx.fixed.v_inv).trace();
         if !inaccurate_noted && ev.t.is_finite() && ccp_objective > ev.t * (1.0 + 1e-6) {
             inaccurate_noted = true;
             notes.push(format!(
@@ -736,13 +596,9 @@ pub fn solve_budgeted(
         if let Some(c) = candidate
             && c.t > best.t
         {
-            best_note = repaired.as_ref().map(|(s, _)| {
-                format!(
-                    "the returned gain is iterate {j} pulled toward K* by s = {s} (excess \
-                     {:.6e} > lambda before)",
-                    ev.excess
-                )
-            });
+            best_note = repaired
+                .as_ref()
+                .map(|(s, _)| pulled_note(j, *s, ev.excess));
             best = c;
         }
 
@@ -781,37 +637,19 @@ pub fn solve_budgeted(
 
         let change = (trace_y - prev_trace_y).abs();
         prev_trace_y = trace_y;
-        let relative_ok = settings
-            .relative_delta
-            .is_some_and(|r| change < r * trace_y.abs());
-        if change < settings.delta || relative_ok {
-            status = Status::Converged;
+        if settings.converged(change, trace_y) {
+            tally.status = Status::Converged;
             break;
         }
     }
-    if status == Status::MaxIterations {
-        notes.push(format!(
-            "stopped at the iteration limit ({}) before |tr(Y_j - Y_j-1)| < delta = {:e}",
-            settings.max_iterations, settings.delta
-        ));
-    }
-    if status == Status::Cancelled {
-        notes.push(format!(
-            "cancelled after {ccp_iterations} CCP iterations; returning the best feasible iterate"
-        ));
-    }
-    if status == Status::TimeLimit {
-        notes.push(format!(
-            "time limit reached after {ccp_iterations} CCP iterations; returning the best \
-             feasible iterate (K* when no subproblem finished)"
-        ));
-    }
+    tally.stop_notes(settings, &mut notes);
     if retried > MAX_RETRY_NOTES {
         notes.push(format!(
             "{retried} subproblems were solved only on a retry (the first {MAX_RETRY_NOTES} are \
              listed above)"
         ));
     }
+    let ccp_iterations = tally.ccp_iterations;
     notes.push(format!(
         "{ccp_iterations} CCP iterations (solver.iterations counts interior-point iterations); \
          split {:?} (LMI1) / {:?} (LMI2)",
@@ -821,30 +659,5 @@ pub fn solve_budgeted(
         notes.push(n);
     }
 
-    let metrics = metrics::evaluate(problem, nominal, &best.k, Some(settings.epsilon))?;
-    let slack = lambda - metrics.lq_excess;
-    if status == Status::Converged && !best.feasible {
-        status = Status::NotCertified;
-        notes.push(format!(
-            "the result violates the constraint: slack {slack:.3e}"
-        ));
-    }
-    Ok(DesignResult {
-        objective: Objective::TraceInverse,
-        method: Method::Ccp,
-        lambda,
-        status,
-        constraint_slack: slack,
-        dual_multiplier: None,
-        solver: SolverInfo {
-            iterations: ip_total,
-            primal_residual: residuals.0,
-            dual_residual: residuals.1,
-            solve_seconds: start.elapsed().as_secs_f64(),
-            riccati_solves: None,
-        },
-        metrics,
-        history: Some(history),
-        notes,
-    })
+    tally.result(&ctx.fixed, settings, &best, history, notes, start)
 }

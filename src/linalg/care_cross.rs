@@ -7,7 +7,7 @@
 //! `R^-1 S'` is formed by Cholesky (`R` must be symmetric positive definite, as for the CARE).
 
 use super::riccati::{Care, CareSettings, care_with};
-use super::{LinalgError, check_finite, symmetrize};
+use super::{LinalgError, check_finite, check_shape, check_square, symmetrize};
 use crate::Mat;
 
 /// Solve the CARE with cross term `S` (n x m) for its stabilizing solution (default settings).
@@ -30,21 +30,9 @@ pub fn care_cross_with(
     settings: &CareSettings,
 ) -> Result<Care, LinalgError> {
     let (n, m) = (a.nrows(), b.ncols());
-    if s.nrows() != n || s.ncols() != m {
-        return Err(LinalgError::Dimension {
-            what: "S",
-            expected: format!("{n}x{m}"),
-            got: format!("{}x{}", s.nrows(), s.ncols()),
-        });
-    }
+    check_shape(s, n, m, "S")?;
     check_finite(s, "S")?;
-    if r.nrows() != m || r.ncols() != m {
-        return Err(LinalgError::Dimension {
-            what: "R",
-            expected: format!("{m}x{m}"),
-            got: format!("{}x{}", r.nrows(), r.ncols()),
-        });
-    }
+    check_square(r, m, "R")?;
     check_finite(r, "R")?;
     if m == 0 {
         // No inputs, no cross term (nalgebra's solvers panic on 0 x 0 systems).

@@ -40,7 +40,7 @@
 //! 5. **Certification and evidence.** A result is returned only if the closed loop `A - B gain`
 //!    is Schur stable (its spectral radius from the eigenvalues, and the Stein operator of `M`
 //!    solvable to working precision), the scaled residual is below
-//!    [`DareSettings::residual_tolerance`] and the error estimate is below 1. The error estimate
+//!    [`RiccatiRefinement::residual_tolerance`] and the error estimate is below 1. The error estimate
 //!    is first order: `X^ - X = L^-1(Res(X^))` with `L(N) = M'NM - N`, and for a Schur-stable
 //!    `M` the map `L^-1` is positive, so its norm on symmetric matrices is
 //!    `||Xi||_2` with `M' Xi M - Xi + I = 0` (one more Stein solve; [`Dare::stein_condition`]).
@@ -58,8 +58,9 @@
 //! `F = B'XA + S'`, `K = (R + B'XB)^-1 F`.
 
 use super::dense::{as_faer, from_faer, matmul};
+use super::riccati::RiccatiRefinement;
 use super::stein::SteinSolver;
-use super::{LinalgError, check_finite, check_square, symmetrize};
+use super::{LinalgError, check_finite, check_shape, symmetrize};
 use crate::Mat;
 use std::time::Instant;
 
@@ -98,24 +99,16 @@ pub struct Dare {
 pub struct DareSettings {
     /// Maximum doubling steps.
     pub max_doubling_iterations: usize,
-    /// Maximum Newton steps after the doubling.
-    pub max_newton_steps: usize,
-    /// Accept the solution only when the scaled residual is below this.
-    pub residual_tolerance: f64,
-    /// Stop refining once the scaled residual is below this; `None`: `10 n eps`.
-    pub target_residual: Option<f64>,
-    /// Scale `(Q, S, R) / s` (module docs, step 1).
-    pub scale: bool,
+    /// Acceptance and Newton refinement after the doubling (the scaling is `(Q, S, R) / s`,
+    /// module docs, step 1).
+    pub refinement: RiccatiRefinement,
 }
 
 impl Default for DareSettings {
     fn default() -> Self {
         Self {
             max_doubling_iterations: 100,
-            max_newton_steps: 20,
-            residual_tolerance: 1e-10,
-            target_residual: None,
-            scale: true,
+            refinement: RiccatiRefinement::default(),
         }
     }
 }
@@ -156,27 +149,10 @@ struct Problem {
 }
 
 fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: Option<&Mat>) -> Result<Problem, LinalgError> {
-    let n = a.nrows();
-    check_square(a, n, "A")?;
-    if b.nrows() != n {
-        return Err(LinalgError::Dimension {
-            what: "B",
-            expected: format!("{n} rows"),
-            got: format!("{} rows", b.nrows()),
-        });
-    }
-    let m = b.ncols();
-    check_square(q, n, "Q")?;
-    check_square(r, m, "R")?;
+    let (n, m) = super::riccati::check_dimensions(a, b, q, r)?;
     let s = match s {
         Some(s) => {
-            if s.nrows() != n || s.ncols() != m {
-                return Err(LinalgError::Dimension {
-                    what: "S",
-                    expected: format!("{n}x{m}"),
-                    got: format!("{}x{}", s.nrows(), s.ncols()),
-                });
-            }
+            check_shape(s, n, m, "S")?;
             s.clone()
         }
         None => Mat::zeros(n, m),
@@ -185,12 +161,7 @@ fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: Option<&Mat>) -> Result<Probl
         check_finite(mat, what)?;
     }
     // As for the CARE: a non-symmetric Q or R would be silently symmetrised.
-    for (mat, what) in [(q, "Q"), (r, "R")] {
-        let asymmetry = super::psd::asymmetry(mat);
-        if asymmetry > super::riccati::SYMMETRY_TOL {
-            return Err(LinalgError::NotSymmetric { what, asymmetry });
-        }
-    }
+    super::riccati::check_symmetric(q, r)?;
     Ok(Problem {
         q: symmetrize(q),
         r: symmetrize(r),
@@ -240,7 +211,7 @@ pub fn dare_with(
         return Ok(d);
     }
     let w = q.norm().max(s.norm()).max(r.norm());
-    let scaling = if settings.scale && w > 0.0 && w.is_finite() {
+    let scaling = if settings.refinement.scale && w > 0.0 && w.is_finite() {
         w
     } else {
         1.0
@@ -546,9 +517,7 @@ fn refine_and_certify(
     settings: &DareSettings,
 ) -> Result<Dare, LinalgError> {
     let n = a.nrows();
-    let target = settings
-        .target_residual
-        .unwrap_or(10.0 * n as f64 * f64::EPSILON);
+    let target = settings.refinement.target(n);
     let singular_rx = || LinalgError::NoStabilizingSolution {
         reason: "R + B'XB is singular at the computed solution".into(),
     };
@@ -561,7 +530,7 @@ fn refine_and_certify(
         if done
             || ev.residual.is_nan()
             || ev.residual <= target
-            || newton_steps >= settings.max_newton_steps
+            || newton_steps >= settings.refinement.max_newton_steps
             || !solver.is_schur_stable()
         {
             break solver;
@@ -620,15 +589,7 @@ fn refine_and_certify(
             ),
         });
     }
-    if ev.residual.is_nan() || ev.residual > settings.residual_tolerance {
-        return Err(LinalgError::NoStabilizingSolution {
-            reason: format!(
-                "the best solution has scaled residual {:.1e} > {:.1e} (the equation is too \
-                 ill-conditioned for double precision)",
-                ev.residual, settings.residual_tolerance
-            ),
-        });
-    }
+    settings.refinement.accept(ev.residual)?;
     let xi =
         solver
             .solve(&Mat::identity(n, n))
@@ -674,6 +635,7 @@ fn refine_and_certify(
 
 #[cfg(test)]
 mod tests {
+    use super::super::riccati::assert_no_stabilizing_solution;
     use super::*;
     use nalgebra::dmatrix;
 
@@ -728,10 +690,7 @@ mod tests {
         let a = dmatrix![1.5, 0.0; 0.0, 0.5];
         let b = dmatrix![0.0; 1.0];
         let e = dare(&a, &b, &Mat::identity(2, 2), &dmatrix![1.0]).unwrap_err();
-        assert!(
-            matches!(e, LinalgError::NoStabilizingSolution { .. }),
-            "{e:?}"
-        );
+        assert_no_stabilizing_solution(&e);
     }
 
     /// No inputs (`m = 0`): the DARE is the Stein equation `A'XA - X + Q = 0`; stabilizing
@@ -756,10 +715,7 @@ mod tests {
             &Mat::zeros(0, 0),
         )
         .unwrap_err();
-        assert!(
-            matches!(e, LinalgError::NoStabilizingSolution { .. }),
-            "{e:?}"
-        );
+        assert_no_stabilizing_solution(&e);
     }
 
     /// An uncontrollable, unobservable mode on the unit circle: the equation has solutions but
@@ -770,9 +726,6 @@ mod tests {
         let b = dmatrix![0.0; 1.0];
         let q = dmatrix![0.0, 0.0; 0.0, 1.0];
         let e = dare(&a, &b, &q, &dmatrix![1.0]).unwrap_err();
-        assert!(
-            matches!(e, LinalgError::NoStabilizingSolution { .. }),
-            "{e:?}"
-        );
+        assert_no_stabilizing_solution(&e);
     }
 }

@@ -106,7 +106,6 @@ pub fn as_faer(m: &Mat) -> faer::MatRef<'_, f64> {
 }
 
 /// Zero-copy mutable `faer` view of a matrix.
-#[cfg(test)]
 pub(crate) fn as_faer_mut(m: &mut Mat) -> faer::MatMut<'_, f64> {
     let (r, c) = (m.nrows(), m.ncols());
     faer::MatMut::from_column_major_slice_mut(m.as_mut_slice(), r, c)

@@ -27,9 +27,9 @@
 
 use super::dense::{as_faer, from_faer};
 use super::schur::{
-    RealSchur, axpy, block_eigenvalues, blocks, diag_block, kron_system, real_schur, solve_pivoted,
+    RealSchur, axpy, block_eigenvalues, diag_block, kron_system, real_schur, solve_pivoted,
 };
-use super::{LinalgError, check_finite, check_square};
+use super::{LinalgError, SolvedEquation, check_finite, check_square};
 use crate::Mat;
 use std::sync::{Arc, OnceLock};
 
@@ -64,17 +64,10 @@ pub enum LyapunovMethod {
     SignFunction,
 }
 
-/// A solved Lyapunov equation with its evidence.
-#[derive(Debug, Clone)]
-pub struct Lyapunov {
-    /// The solution `X`.
-    pub x: Mat,
-    /// Relative residual `||A X + X A' + Q||_F / (2 ||A||_F ||X||_F + ||Q||_F)` of the equation
-    /// actually solved (for [`lyap_adjoint`], of `A'X + XA + Q = 0`).
-    pub residual: f64,
-    /// The algorithm that produced `x`.
-    pub method: LyapunovMethod,
-}
+/// A solved Lyapunov equation with its evidence: [`SolvedEquation::residual`] is the relative
+/// residual `||A X + X A' + Q||_F / (2 ||A||_F ||X||_F + ||Q||_F)` of the equation actually
+/// solved (for [`lyap_adjoint`], of `A'X + XA + Q = 0`).
+pub type Lyapunov = SolvedEquation<LyapunovMethod>;
 
 /// Solve `A X + X A' + Q = 0` (MATLAB's `lyap(A, Q)` convention).
 ///
@@ -493,9 +486,9 @@ fn solve_schur_small(u: &Mat, t: &Mat, q: &Mat, symmetric: bool) -> Result<Mat, 
     let ut = u.transpose();
     let f = &ut * q * u;
     let y = if symmetric {
-        solve_quasi_triangular_sym(t, &super::symmetrize(&f))?
+        solve_quasi_triangular(t, &super::symmetrize(&f), true)?
     } else {
-        solve_quasi_triangular(t, &f)?
+        solve_quasi_triangular(t, &f, false)?
     };
     let uy = u * &y;
     Ok(if symmetric {
@@ -514,11 +507,7 @@ fn solve_schur_blocked(u: &Mat, t: &Mat, q: &Mat, symmetric: bool) -> Result<Mat
     let n = t.nrows();
     let par = super::dense::par_for(n);
     let (uf, qf, tf) = (as_faer(u), as_faer(q), as_faer(t));
-    let tol = 64.0
-        * f64::EPSILON
-        * t.iter()
-            .fold(0.0f64, |m, v| m.max(v.abs()))
-            .max(f64::MIN_POSITIVE);
+    let tol = triangular_tol(t);
     let mut tmp = faer::Mat::<f64>::zeros(n, n);
     let mut y = faer::Mat::<f64>::zeros(n, n);
     // Y <- -U'QU, then T Y + Y T' = -U'QU in place.
@@ -590,89 +579,27 @@ fn max_real_quasi_triangular(t: &Mat) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// Solve `T Y + Y T' + F = 0` for quasi-upper-triangular `T`, working on the column-major
-/// storage directly (no per-block allocation).
-fn solve_quasi_triangular(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
-    let n = t.nrows();
-    let bl = blocks(t);
-    let ts = t.as_slice();
-    let tnorm = t
-        .iter()
-        .fold(0.0f64, |m, v| m.max(v.abs()))
-        .max(f64::MIN_POSITIVE);
-    let tol = 64.0 * f64::EPSILON * tnorm;
-    // `y` holds the right-hand side -F and is overwritten by the solution, column block by block
-    // from the last (T' is lower triangular, so column j needs the columns after it).
-    let mut y: Vec<f64> = f.as_slice().iter().map(|v| -v).collect();
-    for &(j0, sj) in bl.iter().rev() {
-        let after = j0 + sj;
-        let (head, tail) = y.split_at_mut(after * n);
-        let cols = &mut head[j0 * n..];
-        // rhs(:, jb) -= sum_{l >= after} Y(:, l) T(jb, l)
-        for l in after..n {
-            let yl = &tail[(l - after) * n..(l - after + 1) * n];
-            for jj in 0..sj {
-                let coef = ts[(j0 + jj) + l * n];
-                if coef != 0.0 {
-                    axpy(-coef, yl, &mut cols[jj * n..(jj + 1) * n]);
-                }
-            }
-        }
-        // T Z + Z Tjj' = rhs by back substitution over the row blocks.
-        let tjj = diag_block(ts, n, j0, sj);
-        back_substitute(ts, n, &bl, cols, sj, &tjj, tol)?;
-    }
-    Ok(Mat::from_vec(n, n, y))
+/// The tolerance `64 eps max|T_ij|` below which a diagonal system of the quasi-triangular
+/// solvers counts as singular.
+fn triangular_tol(t: &Mat) -> f64 {
+    64.0 * f64::EPSILON
+        * t.iter()
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+            .max(f64::MIN_POSITIVE)
 }
 
-/// [`solve_quasi_triangular`] for symmetric `F` (so `Y` is symmetric): column block `J` only
-/// solves rows `0..after` (its rows below are row `J` of the later columns, already known), which
-/// halves the flops. The result is exactly symmetric outside the diagonal blocks.
-fn solve_quasi_triangular_sym(t: &Mat, f: &Mat) -> Result<Mat, LinalgError> {
-    let n = t.nrows();
-    let bl = blocks(t);
-    let ts = t.as_slice();
-    let tnorm = t
-        .iter()
-        .fold(0.0f64, |m, v| m.max(v.abs()))
-        .max(f64::MIN_POSITIVE);
-    let tol = 64.0 * f64::EPSILON * tnorm;
-    let mut y: Vec<f64> = f.as_slice().iter().map(|v| -v).collect();
-    for (jb, &(j0, sj)) in bl.iter().enumerate().rev() {
-        let after = j0 + sj;
-        let (head, tail) = y.split_at_mut(after * n);
-        let cols = &mut head[j0 * n..];
-        for jj in 0..sj {
-            let col = &mut cols[jj * n..(jj + 1) * n];
-            // Rows after.. of column j0 + jj: Y(i, j) = Y(j, i), column i already solved.
-            for i in after..n {
-                col[i] = tail[(i - after) * n + j0 + jj];
-            }
-            // rhs(0..after, j) -= sum_{l >= after} Y(0..after, l) T(j, l)
-            for l in after..n {
-                let coef = ts[(j0 + jj) + l * n];
-                if coef != 0.0 {
-                    axpy(
-                        -coef,
-                        &tail[(l - after) * n..(l - after) * n + after],
-                        &mut col[..after],
-                    );
-                }
-            }
-            // rhs(0..after, j) -= T(0..after, after..) Y(after.., j)
-            for k in after..n {
-                let coef = col[k];
-                if coef != 0.0 {
-                    let (top, _) = col.split_at_mut(after);
-                    axpy(-coef, &ts[k * n..k * n + after], top);
-                }
-            }
-        }
-        let tjj = diag_block(ts, n, j0, sj);
-        // Back substitution over the row blocks up to and including J.
-        back_substitute(ts, n, &bl[..=jb], cols, sj, &tjj, tol)?;
-    }
-    Ok(Mat::from_vec(n, n, y))
+/// Solve `T Y + Y T' + F = 0` for quasi-upper-triangular `T` by the column-block kernel
+/// ([`super::recsy`]'s leaf solver with `A = B = T`), working on the column-major storage
+/// (no per-block allocation). `symmetric` (for symmetric `F`, so `Y` is symmetric): column
+/// block `J` only solves rows `0..after` (its rows below are row `J` of the later columns,
+/// already known), which halves the flops; the result is exactly symmetric outside the diagonal
+/// blocks.
+fn solve_quasi_triangular(t: &Mat, f: &Mat, symmetric: bool) -> Result<Mat, LinalgError> {
+    let mut y = -f;
+    let tf = as_faer(t);
+    let yf = super::dense::as_faer_mut(&mut y);
+    super::recsy::leaf_sylvester(tf, tf, yf, triangular_tol(t), symmetric)?;
+    Ok(y)
 }
 
 /// `T Z + Z Tjj' = rhs` for the column block `cols` (`sj` columns of length `n`, overwritten by

@@ -1,6 +1,7 @@
 //! Unit tests of [`super`] (the Lyapunov solvers).
 
 use super::*;
+use crate::linalg::schur::blocks;
 use nalgebra::dmatrix;
 
 #[test]
@@ -139,8 +140,8 @@ fn symmetric_triangular_solve_matches_general() {
         pairs += blocks(&t).iter().filter(|&&(_, s)| s == 2).count();
         let g = Mat::from_fn(n, n, |i, j| ((i * 3 + j * 5) % 7) as f64 - 3.0);
         let f = &g + g.transpose();
-        let y1 = solve_quasi_triangular(&t, &f).unwrap();
-        let y2 = solve_quasi_triangular_sym(&t, &f).unwrap();
+        let y1 = solve_quasi_triangular(&t, &f, false).unwrap();
+        let y2 = solve_quasi_triangular(&t, &f, true).unwrap();
         assert!((&y1 - &y2).norm() <= 1e-12 * y1.norm().max(1.0), "n = {n}");
         let r = &t * &y2 + &y2 * t.transpose() + &f;
         assert!(

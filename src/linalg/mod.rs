@@ -28,7 +28,7 @@ pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows
 pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
 pub use lyapunov::{Lyapunov, LyapunovSolver, lyap, lyap_adjoint};
 pub use psd::{min_sym_eigenvalue, sym_sqrt};
-pub use riccati::{Care, CareSettings, care, care_warm, care_with};
+pub use riccati::{Care, CareSettings, RiccatiRefinement, care, care_warm, care_with};
 pub use stein::{Stein, SteinSolver, stein, stein_adjoint};
 
 /// Errors of the linear-algebra layer.
@@ -106,6 +106,19 @@ pub enum LinalgError {
         /// Smallest eigenvalue.
         min_eig: f64,
     },
+}
+
+/// A solved linear matrix equation (Lyapunov [`Lyapunov`], Stein [`Stein`]) with its evidence:
+/// the solution, its relative residual recomputed from it, and the algorithm (`M`) that
+/// produced it.
+#[derive(Debug, Clone)]
+pub struct SolvedEquation<M> {
+    /// The solution `X`.
+    pub x: crate::Mat,
+    /// The relative residual of the equation actually solved (each alias says its formula).
+    pub residual: f64,
+    /// The algorithm that produced `x`.
+    pub method: M,
 }
 
 /// Check that `m` is square with `n` rows, naming it in the error.

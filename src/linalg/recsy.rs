@@ -152,11 +152,11 @@ pub(crate) fn sylvester(
 }
 
 /// The leaf: `A X + X B' = C` by columns blocks from the last (`B'` is lower quasi-triangular),
-/// each by back substitution over the row blocks of `A` (the kernel of
-/// [`super::lyapunov`]'s small solver, generalised to `A != B`). `symmetric` (then `A = B` and
+/// each by back substitution over the row blocks of `A` ([`super::lyapunov`]'s small solver is
+/// this with `A = B = T`). `symmetric` (then `A = B` and
 /// `C` symmetric): column block `J` solves only the rows up to its own block and copies the rest
 /// from the rows of the later columns (half the flops).
-fn leaf_sylvester(
+pub(crate) fn leaf_sylvester(
     a: MatRef<'_, f64>,
     b: MatRef<'_, f64>,
     x: MatMut<'_, f64>,

@@ -21,9 +21,9 @@
 //!    `X + tN` minimises `||Res(X + tN)||_F = ||(1 - t) Res(X) - t^2 N G N||_F` over `t in [0, 2]`,
 //!    which keeps the iteration convergent where plain Newton overshoots (poorly conditioned
 //!    problems, and [`care_warm`] from a far-away stabilizing guess). Refinement stops at the
-//!    rounding level `10 n eps` ([`CareSettings::target_residual`]).
+//!    rounding level `10 n eps` ([`RiccatiRefinement::target_residual`]).
 //! 5. **Certification**: a result is returned only if `A - GX` is Hurwitz and the scaled residual
-//!    is below [`CareSettings::residual_tolerance`]; otherwise a typed error.
+//!    is below [`RiccatiRefinement::residual_tolerance`]; otherwise a typed error.
 //!
 //! The scaled residual `||Res||_F / (||A'X||_F + ||XA||_F + ||XGX||_F + ||Q||_F)` stays meaningful
 //! for badly scaled problems (the plain `||Res|| / ||X||` does not, CAREX 2.6); `XGX` is evaluated
@@ -67,32 +67,74 @@ pub struct Care {
     pub seconds: f64,
 }
 
-/// Settings of the CARE solver.
+/// The acceptance and Newton-refinement settings shared by the CARE and DARE solvers
+/// ([`CareSettings`], [`super::DareSettings`]).
 #[derive(Debug, Clone)]
-pub struct CareSettings {
-    /// Maximum sign-function iterations.
-    pub max_sign_iterations: usize,
-    /// Maximum Newton–Kleinman steps (refinement after the sign function; the whole iteration in
-    /// [`care_warm`]).
+pub struct RiccatiRefinement {
+    /// Maximum Newton steps (refinement after the sign function or the doubling; the whole
+    /// iteration in [`care_warm`]).
     pub max_newton_steps: usize,
     /// Accept the solution only when the scaled residual is below this.
     pub residual_tolerance: f64,
     /// Stop refining once the scaled residual is below this; `None`: the rounding level
     /// `10 n eps` that a backward-stable solver attains (each further Newton step costs a
-    /// Lyapunov solve for digits that rounding does not support).
+    /// Lyapunov or Stein solve for digits that rounding does not support).
     pub target_residual: Option<f64>,
-    /// Scale `X = s Y` to balance the Hamiltonian (module docs, step 1).
+    /// Scale the equation to balance it (each module's docs, step 1).
     pub scale: bool,
+}
+
+impl Default for RiccatiRefinement {
+    fn default() -> Self {
+        Self {
+            max_newton_steps: 20,
+            residual_tolerance: 1e-10,
+            target_residual: None,
+            scale: true,
+        }
+    }
+}
+
+impl RiccatiRefinement {
+    /// The residual at which refinement of an order-`n` solution stops.
+    pub(crate) fn target(&self, n: usize) -> f64 {
+        self.target_residual
+            .unwrap_or(10.0 * n as f64 * f64::EPSILON)
+    }
+
+    /// The acceptance test of the best solution's scaled `residual` (NaN fails).
+    pub(crate) fn accept(&self, residual: f64) -> Result<(), LinalgError> {
+        if residual.is_nan() || residual > self.residual_tolerance {
+            return Err(LinalgError::NoStabilizingSolution {
+                reason: format!(
+                    "the best solution has scaled residual {residual:.1e} > {:.1e} (the \
+                     equation is too ill-conditioned for double precision)",
+                    self.residual_tolerance
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the CARE solver.
+#[derive(Debug, Clone)]
+pub struct CareSettings {
+    /// Maximum sign-function iterations.
+    pub max_sign_iterations: usize,
+    /// Acceptance and Newton–Kleinman refinement (the scaling is `X = s Y`, module docs, step
+    /// 1).
+    pub refinement: RiccatiRefinement,
 }
 
 impl Default for CareSettings {
     fn default() -> Self {
         Self {
             max_sign_iterations: 100,
-            max_newton_steps: 40,
-            residual_tolerance: 1e-10,
-            target_residual: None,
-            scale: true,
+            refinement: RiccatiRefinement {
+                max_newton_steps: 40,
+                ..RiccatiRefinement::default()
+            },
         }
     }
 }
@@ -181,7 +223,14 @@ struct Problem {
     q: Mat,
 }
 
-fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Problem, LinalgError> {
+/// The shapes of a Riccati equation's data (CARE and DARE): `A` square (`n`), `B` with `n` rows
+/// (`m` columns), `Q` `n x n`, `R` `m x m`. Returns `(n, m)`.
+pub(super) fn check_dimensions(
+    a: &Mat,
+    b: &Mat,
+    q: &Mat,
+    r: &Mat,
+) -> Result<(usize, usize), LinalgError> {
     let n = a.nrows();
     check_square(a, n, "A")?;
     if b.nrows() != n {
@@ -191,19 +240,31 @@ fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Problem, LinalgError> 
             got: format!("{} rows", b.nrows()),
         });
     }
+    let m = b.ncols();
     check_square(q, n, "Q")?;
-    check_square(r, b.ncols(), "R")?;
-    for (mat, what) in [(a, "A"), (b, "B"), (q, "Q"), (r, "R")] {
-        check_finite(mat, what)?;
-    }
-    // A non-symmetric Q or R would be silently symmetrised below: the equation solved would not
-    // be the one given (which has no symmetric solution), yet the residual would look perfect.
+    check_square(r, m, "R")?;
+    Ok((n, m))
+}
+
+/// `Q` and `R` symmetric to [`SYMMETRY_TOL`] (CARE and DARE): a non-symmetric one would be
+/// silently symmetrised by the solvers, so the equation solved would not be the one given (which
+/// has no symmetric solution), yet the residual would look perfect.
+pub(super) fn check_symmetric(q: &Mat, r: &Mat) -> Result<(), LinalgError> {
     for (mat, what) in [(q, "Q"), (r, "R")] {
         let asymmetry = super::psd::asymmetry(mat);
         if asymmetry > SYMMETRY_TOL {
             return Err(LinalgError::NotSymmetric { what, asymmetry });
         }
     }
+    Ok(())
+}
+
+fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat) -> Result<Problem, LinalgError> {
+    check_dimensions(a, b, q, r)?;
+    for (mat, what) in [(a, "A"), (b, "B"), (q, "Q"), (r, "R")] {
+        check_finite(mat, what)?;
+    }
+    check_symmetric(q, r)?;
     let (f, l) = g_factor(b, r)?;
     Ok(Problem {
         g: symmetrize(&matmul(&f, &f.transpose())),
@@ -237,7 +298,7 @@ pub fn care_with(
         });
     }
     let (gn, qn) = (g.norm(), q.norm());
-    let s = if settings.scale && gn > 0.0 && qn > 0.0 {
+    let s = if settings.refinement.scale && gn > 0.0 && qn > 0.0 {
         (qn / gn).sqrt()
     } else {
         1.0
@@ -324,15 +385,7 @@ fn finish(
             ),
         });
     }
-    if residual.is_nan() || residual > settings.residual_tolerance {
-        return Err(LinalgError::NoStabilizingSolution {
-            reason: format!(
-                "the best solution has scaled residual {residual:.1e} > {:.1e} (the equation is \
-                 too ill-conditioned for double precision)",
-                settings.residual_tolerance
-            ),
-        });
-    }
+    settings.refinement.accept(residual)?;
     // gain = R^-1 B'X = L^-T (F'X)
     let gain = l
         .transpose()
@@ -701,12 +754,10 @@ fn newton_refine(
     warm: bool,
 ) -> Result<(Mat, usize), LinalgError> {
     let n = a.nrows();
-    let target = settings
-        .target_residual
-        .unwrap_or(10.0 * n as f64 * f64::EPSILON);
+    let target = settings.refinement.target(n);
     let (mut res, mut residual) = residual_parts(a, f, q, &x);
     let mut steps = 0;
-    while steps < settings.max_newton_steps {
+    while steps < settings.refinement.max_newton_steps {
         if residual.is_nan() || residual <= target {
             break;
         }
@@ -740,13 +791,22 @@ fn newton_refine(
             break;
         }
     }
-    if warm && (residual.is_nan() || residual > settings.residual_tolerance) {
+    if warm && (residual.is_nan() || residual > settings.refinement.residual_tolerance) {
         return Err(LinalgError::NotConverged {
             what: "Newton-Kleinman iteration (care_warm)",
             iterations: steps,
         });
     }
     Ok((x, steps))
+}
+
+/// Test helper of the Riccati solvers: `e` is [`LinalgError::NoStabilizingSolution`].
+#[cfg(test)]
+pub(crate) fn assert_no_stabilizing_solution(e: &LinalgError) {
+    assert!(
+        matches!(e, LinalgError::NoStabilizingSolution { .. }),
+        "{e:?}"
+    );
 }
 
 #[cfg(test)]
@@ -817,10 +877,7 @@ mod tests {
             &dmatrix![0.5],
         )
         .unwrap_err();
-        assert!(
-            matches!(e, LinalgError::NoStabilizingSolution { .. }),
-            "{e:?}"
-        );
+        assert_no_stabilizing_solution(&e);
     }
 
     /// Both inversion kernels of the sign iteration give the same stabilizing solution.
@@ -857,10 +914,7 @@ mod tests {
         let a = dmatrix![1.0, 0.0; 0.0, -1.0];
         let b = dmatrix![0.0; 1.0];
         let e = care(&a, &b, &Mat::identity(2, 2), &dmatrix![1.0]).unwrap_err();
-        assert!(
-            matches!(e, LinalgError::NoStabilizingSolution { .. }),
-            "{e:?}"
-        );
+        assert_no_stabilizing_solution(&e);
         // R not positive definite.
         let e = care(&a, &b, &Mat::identity(2, 2), &dmatrix![-1.0]).unwrap_err();
         assert!(matches!(e, LinalgError::NotPositive { .. }), "{e:?}");

@@ -32,7 +32,7 @@
 use super::schur::{
     RealSchur, axpy, block_eigenvalues, blocks, diag_block, kron_system, real_schur, solve_pivoted,
 };
-use super::{LinalgError, check_finite, check_square};
+use super::{LinalgError, SolvedEquation, check_finite, check_square};
 use crate::Mat;
 
 /// Which algorithm produced a Stein solution.
@@ -42,17 +42,11 @@ pub enum SteinMethod {
     BartelsStewart,
 }
 
-/// A solved Stein equation with its evidence (the discrete twin of [`super::Lyapunov`]).
-#[derive(Debug, Clone)]
-pub struct Stein {
-    /// The solution `X`.
-    pub x: Mat,
-    /// Relative residual `||M X M' - X + Q||_F / (||M||_F^2 ||X||_F + ||X||_F + ||Q||_F)` of the
-    /// equation actually solved (for [`stein_adjoint`], of `M'XM - X + Q = 0`).
-    pub residual: f64,
-    /// The algorithm that produced `x`.
-    pub method: SteinMethod,
-}
+/// A solved Stein equation with its evidence (the discrete twin of [`super::Lyapunov`]):
+/// [`SolvedEquation::residual`] is the relative residual
+/// `||M X M' - X + Q||_F / (||M||_F^2 ||X||_F + ||X||_F + ||Q||_F)` of the equation actually
+/// solved (for [`stein_adjoint`], of `M'XM - X + Q = 0`).
+pub type Stein = SolvedEquation<SteinMethod>;
 
 /// Solve `M X M' - X + Q = 0` (MATLAB's `dlyap(M, Q)` convention; the controllability form).
 ///

@@ -451,6 +451,22 @@ mod tests {
         })
     }
 
+    /// LR-ADI on `op` (whose dense matrix is `f`) and `G`, against the dense `lyap(f, GG')`:
+    /// the low-rank solve, its `X = ZZ'` and the relative difference `||X - X_dense|| /
+    /// ||X_dense||`.
+    fn against_dense(
+        pool: &mut ShiftPool,
+        op: &Operator,
+        f: &Mat,
+        g: &Mat,
+    ) -> (LowRankLyapunov, Mat, f64) {
+        let lr = lyap_lr(pool, op, g, &AdiSettings::default()).unwrap();
+        let x = &lr.z * lr.z.transpose();
+        let dense = crate::linalg::lyap(f, &(g * g.transpose())).unwrap();
+        let rel = (&x - &dense.x).norm() / dense.x.norm();
+        (lr, x, rel)
+    }
+
     #[test]
     fn lr_adi_matches_dense_lyap_real_and_complex_shifts() {
         let n = 60;
@@ -464,11 +480,8 @@ mod tests {
             let g = random(n, 2, 7);
             let mut pool = ShiftPool::new(&from_dense(&a), ShiftPoolSettings::default()).unwrap();
             for (transpose, op) in [(false, Operator::a(n)), (true, Operator::a_transpose(n))] {
-                let lr = lyap_lr(&mut pool, &op, &g, &AdiSettings::default()).unwrap();
-                let x = &lr.z * lr.z.transpose();
                 let f = if transpose { a.transpose() } else { a.clone() };
-                let dense = crate::linalg::lyap(&f, &(&g * g.transpose())).unwrap();
-                let rel = (&x - &dense.x).norm() / dense.x.norm();
+                let (lr, x, rel) = against_dense(&mut pool, &op, &f, &g);
                 assert!(rel < 1e-9, "{name} transpose={transpose}: rel {rel:e}");
                 let r = &f * &x + &x * f.transpose() + &g * g.transpose();
                 let rr = crate::linalg::spectral_norm(&r)
@@ -500,11 +513,8 @@ mod tests {
             (false, Operator::closed_loop(&b, &k)),
             (true, Operator::closed_loop_adjoint(&b, &k)),
         ] {
-            let lr = lyap_lr(&mut pool, &op, &g, &AdiSettings::default()).unwrap();
-            let x = &lr.z * lr.z.transpose();
             let ff = if adjoint { f.transpose() } else { f.clone() };
-            let dense = crate::linalg::lyap(&ff, &(&g * g.transpose())).unwrap();
-            let rel = (&x - &dense.x).norm() / dense.x.norm();
+            let (_, _, rel) = against_dense(&mut pool, &op, &ff, &g);
             assert!(rel < 1e-9, "adjoint={adjoint}: {rel:e}");
         }
     }

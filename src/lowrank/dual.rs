@@ -64,16 +64,12 @@ pub struct LowRankProblem {
 }
 
 impl LowRankProblem {
-    /// Validate the matrices (module docs: what is checked) and set up the factorisation pool.
-    #[allow(clippy::too_many_arguments)]
+    /// Validate the matrices `A` and `[B, C, Cq, R, E]` (module docs: what is checked) and set
+    /// up the factorisation pool.
     pub fn new(
         name: Option<String>,
         a: SparseMat,
-        b: Mat,
-        c: Mat,
-        cq: Mat,
-        r: Mat,
-        e: Mat,
+        [b, c, cq, r, e]: [Mat; 5],
         pool: ShiftPoolSettings,
     ) -> Result<Self, LowRankError> {
         let pool = ShiftPool::new(&a, pool)?;
@@ -109,16 +105,8 @@ impl LowRankProblem {
         model: &super::generate::SparseModel,
         pool: ShiftPoolSettings,
     ) -> Result<Self, LowRankError> {
-        Self::new(
-            Some(model.name.clone()),
-            model.a.clone(),
-            model.b.clone(),
-            model.c.clone(),
-            model.cq.clone(),
-            model.r.clone(),
-            model.e.clone(),
-            pool,
-        )
+        let dense = [&model.b, &model.c, &model.cq, &model.r, &model.e].map(Mat::clone);
+        Self::new(Some(model.name.clone()), model.a.clone(), dense, pool)
     }
 
     /// Number of states.

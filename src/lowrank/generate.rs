@@ -237,19 +237,7 @@ fn square_model(
 /// Penzl's heat model on an `N x N` grid (`n = N^2`, module docs) with `inputs` actuators and
 /// `outputs` sensors (each 1..=8); `grid >= 10` so that every region holds grid points.
 pub fn heat2d(grid: usize, inputs: usize, outputs: usize) -> Result<SparseModel, LowRankError> {
-    check_count("inputs", inputs, 8)?;
-    check_count("outputs", outputs, 8)?;
-    let a = fdm_2d(grid, |_, _| 0.0, |_, _| 0.0);
-    square_model(
-        format!(
-            "heat2d N={grid} (n={}), m={inputs}, p={outputs}",
-            grid * grid
-        ),
-        a,
-        grid,
-        inputs,
-        outputs,
-    )
+    penzl_2d("heat2d", grid, (inputs, outputs), |_, _| 0.0, |_, _| 0.0)
 }
 
 /// Penzl's convection–diffusion model (`f1 = 10x`, `f2 = 100y`, module docs).
@@ -258,19 +246,28 @@ pub fn convection_diffusion2d(
     inputs: usize,
     outputs: usize,
 ) -> Result<SparseModel, LowRankError> {
+    let (f1, f2) = (|x: f64, _: f64| 10.0 * x, |_: f64, y: f64| 100.0 * y);
+    penzl_2d("convection-diffusion2d", grid, (inputs, outputs), f1, f2)
+}
+
+/// The model of Penzl's 2-D family named `label`: the finite-difference operator of the
+/// convection field `(f1, f2)` on a `grid x grid` grid, with the regions of the module docs for
+/// the inputs and outputs (each 1..=8).
+fn penzl_2d(
+    label: &str,
+    grid: usize,
+    (inputs, outputs): (usize, usize),
+    f1: impl Fn(f64, f64) -> f64,
+    f2: impl Fn(f64, f64) -> f64,
+) -> Result<SparseModel, LowRankError> {
     check_count("inputs", inputs, 8)?;
     check_count("outputs", outputs, 8)?;
-    let a = fdm_2d(grid, |x, _| 10.0 * x, |_, y| 100.0 * y);
-    square_model(
-        format!(
-            "convection-diffusion2d N={grid} (n={}), m={inputs}, p={outputs}",
-            grid * grid
-        ),
-        a,
-        grid,
-        inputs,
-        outputs,
-    )
+    let a = fdm_2d(grid, f1, f2);
+    let name = format!(
+        "{label} N={grid} (n={}), m={inputs}, p={outputs}",
+        grid * grid
+    );
+    square_model(name, a, grid, inputs, outputs)
 }
 
 /// A random sparse network of `nodes` nodes (module docs), reproducible from `seed`.

@@ -48,6 +48,41 @@ struct Parser<'a> {
 }
 
 impl Parser<'_> {
+    /// The file ended after `read` `what` (entries or values) when `expected` says more:
+    /// reported at the line after the last one.
+    fn early_end(&self, last_line: usize, read: usize, what: &str, expected: &str) -> LowRankError {
+        self.err(
+            last_line + 1,
+            1,
+            format!("end of file after {read} {what}; {expected}"),
+        )
+    }
+
+    /// The value of the banner word `word` (at its column) for the field `what` on line `lno`:
+    /// `values` maps the supported words, `rejected` gives the message for known unsupported
+    /// ones, any other word is "`what` '`word`' is not supported (`supported`)".
+    fn banner_choice<T: Copy>(
+        &self,
+        lno: usize,
+        (c, word): (usize, String),
+        what: &str,
+        values: &[(&str, T)],
+        rejected: &[(&str, &str)],
+        supported: &str,
+    ) -> Result<T, LowRankError> {
+        if let Some(&(_, v)) = values.iter().find(|(w, _)| *w == word) {
+            return Ok(v);
+        }
+        Err(self.err(
+            lno,
+            c,
+            match rejected.iter().find(|(w, _)| *w == word) {
+                Some((_, why)) => why.to_string(),
+                None => format!("{what} '{word}' is not supported ({supported})"),
+            },
+        ))
+    }
+
     fn err(&self, line: usize, column: usize, message: impl Into<String>) -> LowRankError {
         LowRankError::Mtx {
             origin: self.origin.to_string(),
@@ -121,71 +156,49 @@ pub fn parse(text: &str, origin: &str) -> Result<MtxMatrix, LowRankError> {
                 )
             })
     };
-    let (c, object) = field("object", "matrix")?;
-    if object != "matrix" {
-        return Err(p.err(
-            lno,
-            c,
-            format!("object '{object}' is not supported (only 'matrix')"),
-        ));
-    }
-    let (c, format) = field("format", "coordinate or array")?;
-    let format = match format.as_str() {
-        "coordinate" => Format::Coordinate,
-        "array" => Format::Array,
-        other => {
-            return Err(p.err(
-                lno,
-                c,
-                format!("format '{other}' is not supported (coordinate or array)"),
-            ));
-        }
-    };
-    let (c, kind) = field("field", "real or integer")?;
-    match kind.as_str() {
-        "real" | "double" | "integer" => {}
-        "pattern" => {
-            return Err(p.err(
-                lno,
-                c,
-                "field 'pattern' is not supported: the matrix needs numeric values (real)",
-            ));
-        }
-        "complex" => {
-            return Err(p.err(
-                lno,
-                c,
-                "field 'complex' is not supported: the plant matrices are real",
-            ));
-        }
-        other => {
-            return Err(p.err(
-                lno,
-                c,
-                format!("field '{other}' is not supported (real or integer)"),
-            ));
-        }
-    }
+    let object = field("object", "matrix")?;
+    p.banner_choice(
+        lno,
+        object,
+        "object",
+        &[("matrix", ())],
+        &[],
+        "only 'matrix'",
+    )?;
+    let format = field("format", "coordinate or array")?;
+    let formats = [("coordinate", Format::Coordinate), ("array", Format::Array)];
+    let format = p.banner_choice(lno, format, "format", &formats, &[], "coordinate or array")?;
+    let kind = field("field", "real or integer")?;
+    let not_real = [
+        (
+            "pattern",
+            "field 'pattern' is not supported: the matrix needs numeric values (real)",
+        ),
+        (
+            "complex",
+            "field 'complex' is not supported: the plant matrices are real",
+        ),
+    ];
+    let reals = [("real", ()), ("double", ()), ("integer", ())];
+    p.banner_choice(lno, kind, "field", &reals, &not_real, "real or integer")?;
     let (c, sym) = field("symmetry", "general, symmetric or skew-symmetric")?;
-    let symmetry = match sym.as_str() {
-        "general" => Symmetry::General,
-        "symmetric" => Symmetry::Symmetric,
-        "skew-symmetric" => Symmetry::Skew,
-        "hermitian" => {
-            return Err(p.err(
-                lno,
-                c,
-                "symmetry 'hermitian' needs complex values: not supported",
-            ));
-        }
-        other => {
-            return Err(p.err(
-                lno,
-                c,
-                format!("symmetry '{other}' is not supported (general, symmetric, skew-symmetric)"),
-            ));
-        }
-    };
+    let symmetries = [
+        ("general", Symmetry::General),
+        ("symmetric", Symmetry::Symmetric),
+        ("skew-symmetric", Symmetry::Skew),
+    ];
+    let hermitian = [(
+        "hermitian",
+        "symmetry 'hermitian' needs complex values: not supported",
+    )];
+    let symmetry = p.banner_choice(
+        lno,
+        (c, sym.clone()),
+        "symmetry",
+        &symmetries,
+        &hermitian,
+        "general, symmetric, skew-symmetric",
+    )?;
     if let Some((c, t)) = toks.next() {
         return Err(p.err(
             lno,
@@ -331,14 +344,8 @@ fn parse_coordinate<'a>(
         entries.push((i - 1, j - 1, v, lno));
     }
     if entries.len() != nnz {
-        return Err(p.err(
-            last_line + 1,
-            1,
-            format!(
-                "end of file after {} entries; the size line (line {size_line}) declares {nnz}",
-                entries.len()
-            ),
-        ));
+        let declared = format!("the size line (line {size_line}) declares {nnz}");
+        return Err(p.early_end(last_line, entries.len(), "entries", &declared));
     }
     // Duplicates: sort by (col, row), keeping the file order among equal keys.
     let mut order: Vec<usize> = (0..entries.len()).collect();
@@ -420,14 +427,8 @@ fn parse_array<'a>(
         }
     }
     if values.len() != expected {
-        return Err(p.err(
-            last_line + 1,
-            1,
-            format!(
-                "end of file after {} values; a {nrows} x {ncols} array needs {expected}",
-                values.len()
-            ),
-        ));
+        let needed = format!("a {nrows} x {ncols} array needs {expected}");
+        return Err(p.early_end(last_line, values.len(), "values", &needed));
     }
     let mut m = Mat::zeros(nrows, ncols);
     let mut it = values.into_iter();

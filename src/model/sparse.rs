@@ -76,11 +76,7 @@ pub struct SparseProblem {
 impl LoadedProblem {
     /// Read and validate a problem file, dense or sparse (module docs).
     pub fn load(path: &Path) -> Result<LoadedProblem, ModelError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
-            file: origin.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, origin) = super::toml::read_problem_file(path)?;
         LoadedProblem::from_toml_str_in(&text, &origin, path.parent())
     }
 
@@ -197,14 +193,17 @@ pub fn psd_factor(m: &Mat) -> Mat {
 /// A dense problem in low-rank form (`Cq` and `E` from [`psd_factor`]): the input of the
 /// low-rank dual search on a dense file (`--method dual-lowrank`).
 pub fn low_rank_of(problem: &Problem) -> Result<LowRankProblem, crate::lowrank::LowRankError> {
+    let (cq, e) = (psd_factor(&problem.q).transpose(), psd_factor(&problem.v));
     LowRankProblem::new(
         problem.name.clone(),
         crate::lowrank::sparse::from_dense(&problem.a),
-        problem.b.clone(),
-        problem.c.clone(),
-        psd_factor(&problem.q).transpose(),
-        problem.r.clone(),
-        psd_factor(&problem.v),
+        [
+            problem.b.clone(),
+            problem.c.clone(),
+            cq,
+            problem.r.clone(),
+            e,
+        ],
         ShiftPoolSettings::default(),
     )
 }
@@ -316,11 +315,7 @@ fn sparse_problem(
     let problem = LowRankProblem::new(
         name.clone(),
         a,
-        b,
-        c,
-        cq,
-        r,
-        e,
+        [b, c, cq, r, e],
         ShiftPoolSettings::default(),
     )
     .map_err(|e| ModelError::Numerical {

@@ -10,14 +10,24 @@ pub(super) use super::validate::{check_a, check_b, check_entries, validate};
 use super::{DesignDefaults, ModelError, Problem, SimulationDefaults, TimeDomain};
 use crate::Mat;
 
+/// The text of the problem file at `path` and its name for messages (the path as given); a
+/// file that cannot be read is [`ModelError::Io`]. Shared by [`Problem::load`] and
+/// [`super::LoadedProblem::load`].
+pub(crate) fn read_problem_file(path: &Path) -> Result<(String, String), ModelError> {
+    let origin = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((text, origin)),
+        Err(e) => Err(ModelError::Io {
+            file: origin,
+            message: e.to_string(),
+        }),
+    }
+}
+
 impl Problem {
     /// Read and validate a problem file (the format: [`crate::model#problem-files`]).
     pub fn load(path: &Path) -> Result<Problem, ModelError> {
-        let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Io {
-            file: origin.clone(),
-            message: e.to_string(),
-        })?;
+        let (text, origin) = read_problem_file(path)?;
         Problem::from_toml_str_in(&text, &origin, path.parent())
     }
 

@@ -51,15 +51,14 @@ pub(super) fn validate(raw: Problem) -> Result<Problem, ModelError> {
             format!("one column per state; A is {n} x {n}"),
         ));
     }
-    for (mat, key, d, what) in [
-        (&q, "weights.Q", n, "n = number of states"),
-        (&r, "weights.R", m, "m = number of inputs, the columns of B"),
-        (&v, "weights.V", n, "n = number of states"),
-    ] {
-        if mat.nrows() != d || mat.ncols() != d {
-            return Err(dim(file, key, format!("{d} x {d}"), mat, what.to_string()));
-        }
-    }
+    check_square(
+        file,
+        &[
+            (&q, "weights.Q", n, STATES),
+            (&r, "weights.R", m, INPUTS),
+            (&v, "weights.V", n, STATES),
+        ],
+    )?;
     let q = symmetric(file, q, "weights.Q")?;
     let r = symmetric(file, r, "weights.R")?;
     let v = symmetric(file, v, "weights.V")?;
@@ -122,11 +121,7 @@ fn check_cross(file: &str, nw: Mat, q: &Mat, r: &Mat) -> Result<Option<Mat>, Mod
         (false, true) => nw[(j, i - n)],
         (false, false) => r[(i - n, j - n)],
     });
-    let ev = linalg::sym_eigenvalues(&joint);
-    let min = ev.last().copied().unwrap_or(0.0);
-    let max_abs = ev.iter().fold(0.0f64, |acc, x| acc.max(x.abs()));
-    let tol = PSD_TOL * max_abs.max(1.0);
-    if min < -tol || !min.is_finite() {
+    if let Some((min, tol)) = psd_violation(&joint) {
         return Err(ModelError::InvalidValue {
             file: file.to_string(),
             key: "weights.N".into(),
@@ -191,6 +186,22 @@ pub(super) fn check_b(file: &str, b: &Mat, n: usize) -> Result<(), ModelError> {
     Ok(())
 }
 
+/// What `n` is, in a dimension error of a weight.
+const STATES: &str = "n = number of states";
+/// What `m` is, in a dimension error of a weight.
+const INPUTS: &str = "m = number of inputs, the columns of B";
+
+/// Each `(matrix, key, d, what)` must be `d x d` (`what` says what `d` is); the first that is
+/// not is the error.
+fn check_square(file: &str, mats: &[(&Mat, &str, usize, &str)]) -> Result<(), ModelError> {
+    for &(mat, key, d, what) in mats {
+        if mat.nrows() != d || mat.ncols() != d {
+            return Err(dim(file, key, format!("{d} x {d}"), mat, what.to_string()));
+        }
+    }
+    Ok(())
+}
+
 fn dim(file: &str, key: &str, expected: String, got: &Mat, reason: String) -> ModelError {
     ModelError::Dimension {
         file: file.to_string(),
@@ -222,12 +233,18 @@ pub(super) fn symmetric(file: &str, m: Mat, key: &str) -> Result<Mat, ModelError
     Ok(linalg::symmetrize(&m))
 }
 
-fn check_psd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
+/// `(lambda_min, tol)` when symmetric `m` is not positive semidefinite to the tolerance
+/// `tol = PSD_TOL max(1, max |lambda|)` (or its smallest eigenvalue is not finite).
+fn psd_violation(m: &Mat) -> Option<(f64, f64)> {
     let ev = linalg::sym_eigenvalues(m);
     let min = ev.last().copied().unwrap_or(0.0);
     let max_abs = ev.iter().fold(0.0f64, |acc, x| acc.max(x.abs()));
     let tol = PSD_TOL * max_abs.max(1.0);
-    if min < -tol || !min.is_finite() {
+    (min < -tol || !min.is_finite()).then_some((min, tol))
+}
+
+fn check_psd(file: &str, m: &Mat, key: &str) -> Result<(), ModelError> {
+    if let Some((min, tol)) = psd_violation(m) {
         return Err(ModelError::NotPsd {
             file: file.to_string(),
             key: key.to_string(),
@@ -415,14 +432,10 @@ pub(super) fn validate_lqr(
     let n = a.nrows();
     check_b(file, b, n)?;
     let m = b.ncols();
-    for (mat, key, d, what) in [
-        (&q, "weights.Q", n, "n = number of states"),
-        (&r, "weights.R", m, "m = number of inputs, the columns of B"),
-    ] {
-        if mat.nrows() != d || mat.ncols() != d {
-            return Err(dim(file, key, format!("{d} x {d}"), mat, what.to_string()));
-        }
-    }
+    check_square(
+        file,
+        &[(&q, "weights.Q", n, STATES), (&r, "weights.R", m, INPUTS)],
+    )?;
     let q = symmetric(file, q, "weights.Q")?;
     let r = symmetric(file, r, "weights.R")?;
     check_psd(file, &q, "weights.Q")?;

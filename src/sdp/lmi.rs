@@ -572,7 +572,8 @@ impl Solution {
 
     /// Value of a matrix variable; a [`SymVar`] reads back as the full symmetric matrix.
     pub fn matrix(&self, v: &impl MatrixVar) -> Mat {
-        Mat::from_fn(v.nrows(), v.ncols(), |i, j| {
+        let (rows, cols) = v.dims();
+        Mat::from_fn(rows, cols, |i, j| {
             self.x.get(v.unknown(i, j)).copied().unwrap_or(f64::NAN)
         })
     }

@@ -3,7 +3,7 @@
 
 use super::eval::{Iterate, Point};
 use super::lbfgs::Lbfgs;
-use super::{ACTIVE_BAND, BOUNDARY_TOLERANCE, DesignError, Run, StartOutcome, Stop};
+use super::{ACTIVE_BAND, BOUNDARY_TOLERANCE, DesignError, Run, StartOutcome, Stop, count_stall};
 use crate::Mat;
 use std::collections::VecDeque;
 
@@ -88,16 +88,8 @@ impl Run<'_> {
             lbfgs.push(&new.p.k - &x.p.k, y);
             let f_old = -x.ln_t();
             let f_new = -new.ln_t();
-            self.record_iterate(&new.p);
-            x = new;
-            if x.p.t > best.p.t {
-                best = x.clone();
-            }
-            if (f_old - f_new).abs() < s.stall_tolerance * f_old.abs().max(1.0) {
-                stall += 1;
-            } else {
-                stall = 0;
-            }
+            self.accept(&mut x, new, &mut best);
+            count_stall(&mut stall, f_old, f_new, s);
             if stall >= s.stall_iterations {
                 break Stop::Converged;
             }
@@ -216,38 +208,14 @@ impl Run<'_> {
         let lambda = self.ctx.lambda;
         let band = ACTIVE_BAND * lambda;
         let (target, half) = (lambda - 0.55 * band, 0.45 * band);
-        let (mut lo, mut e_lo) = (0.0, x.p.excess - target);
-        let (mut hi, mut e_hi) = (alpha, f64::NAN);
-        let mut side = 0i32;
+        let mut bracket = Illinois::new((0.0, x.p.excess - target), (alpha, f64::NAN));
         for _ in 0..40 {
-            let t = if e_hi.is_finite() {
-                let c = lo - e_lo * (hi - lo) / (e_hi - e_lo);
-                if c > lo && c < hi { c } else { 0.5 * (lo + hi) }
-            } else {
-                0.5 * (lo + hi)
-            };
-            let p = self.ctx.point(&x.p.k + d * t);
-            match p {
+            let t = bracket.trial();
+            match self.ctx.point(&x.p.k + d * t) {
                 Some(p) if (p.excess - target).abs() <= half => return Some(p),
-                Some(p) if p.excess < target => {
-                    (lo, e_lo) = (t, p.excess - target);
-                    if side == -1 {
-                        e_hi *= 0.5;
-                    }
-                    side = -1;
-                }
-                Some(p) => {
-                    (hi, e_hi) = (t, p.excess - target);
-                    if side == 1 {
-                        e_lo *= 0.5;
-                    }
-                    side = 1;
-                }
-                None => {
-                    hi = t;
-                    e_hi = f64::NAN;
-                    side = 0;
-                }
+                Some(p) if p.excess < target => bracket.low(t, p.excess - target),
+                Some(p) => bracket.high(t, p.excess - target),
+                None => bracket.unusable(t),
             }
         }
         None
@@ -298,45 +266,23 @@ impl Run<'_> {
                 continue;
             }
             // Illinois regula falsi (bisection when the far end is not stabilizing).
-            let mut w_lo = h_lo; // possibly down-weighted copies for the Illinois step
-            let mut w_hi = h_hi;
-            let mut last = 0i32;
+            let mut bracket = Illinois::new((t_lo, h_lo), (t_hi, h_hi));
             for _ in 0..200 {
                 if -h_lo <= tol {
                     break;
                 }
-                let mut tn = 0.5 * (t_lo + t_hi);
-                if w_hi.is_finite() {
-                    let c = t_lo - w_lo * (t_hi - t_lo) / (w_hi - w_lo);
-                    if c > t_lo && c < t_hi {
-                        tn = c;
-                    }
-                }
-                if !(tn > t_lo && tn < t_hi) {
+                let tn = bracket.trial();
+                if !(tn > bracket.lo && tn < bracket.hi) {
                     break;
                 }
                 match self.ctx.point(&x.p.k + dir * tn) {
                     Some(p) if h(&p) < 0.0 => {
-                        (t_lo, h_lo) = (tn, h(&p));
-                        w_lo = h_lo;
+                        h_lo = h(&p);
+                        bracket.low(tn, h_lo);
                         lo_point = p;
-                        if last == -1 {
-                            w_hi *= 0.5;
-                        }
-                        last = -1;
                     }
-                    Some(p) => {
-                        (t_hi, w_hi) = (tn, h(&p));
-                        if last == 1 {
-                            w_lo *= 0.5;
-                        }
-                        last = 1;
-                    }
-                    None => {
-                        t_hi = tn;
-                        w_hi = f64::NAN;
-                        last = 0;
-                    }
+                    Some(p) => bracket.high(tn, h(&p)),
+                    None => bracket.unusable(tn),
                 }
             }
             if -h_lo <= tol && lo_point.t >= x.p.t {
@@ -344,5 +290,65 @@ impl Run<'_> {
             }
         }
         None
+    }
+}
+
+/// A bracket `lo < hi` of a root of a function `h` with `h(lo) < 0` for the Illinois variant of
+/// regula falsi: `w_lo`, `w_hi` are the end values, the one at an end that stays put twice in a
+/// row halved; `w_hi` is NaN while the far end is not stabilizing (then the step bisects).
+struct Illinois {
+    lo: f64,
+    w_lo: f64,
+    hi: f64,
+    w_hi: f64,
+    /// The end moved last (`-1`: `lo`, `1`: `hi`, `0`: neither or an unusable `hi`).
+    side: i32,
+}
+
+impl Illinois {
+    fn new((lo, w_lo): (f64, f64), (hi, w_hi): (f64, f64)) -> Self {
+        Illinois {
+            lo,
+            w_lo,
+            hi,
+            w_hi,
+            side: 0,
+        }
+    }
+
+    /// The next trial point: the regula-falsi point when it is inside the bracket, else the
+    /// midpoint.
+    fn trial(&self) -> f64 {
+        if self.w_hi.is_finite() {
+            let c = self.lo - self.w_lo * (self.hi - self.lo) / (self.w_hi - self.w_lo);
+            if c > self.lo && c < self.hi {
+                return c;
+            }
+        }
+        0.5 * (self.lo + self.hi)
+    }
+
+    /// `h(t) = w < 0`: `t` is the new `lo`.
+    fn low(&mut self, t: f64, w: f64) {
+        (self.lo, self.w_lo) = (t, w);
+        if self.side == -1 {
+            self.w_hi *= 0.5;
+        }
+        self.side = -1;
+    }
+
+    /// `h(t) = w >= 0`: `t` is the new `hi`.
+    fn high(&mut self, t: f64, w: f64) {
+        (self.hi, self.w_hi) = (t, w);
+        if self.side == 1 {
+            self.w_lo *= 0.5;
+        }
+        self.side = 1;
+    }
+
+    /// `h` cannot be evaluated at `t` (not stabilizing): `t` is the new `hi`, bisect from it.
+    fn unusable(&mut self, t: f64) {
+        (self.hi, self.w_hi) = (t, f64::NAN);
+        self.side = 0;
     }
 }

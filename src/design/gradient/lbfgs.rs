@@ -1,7 +1,10 @@
 //! The primal-dual L-BFGS barrier stages (the inner solver [`super::InnerSolver::Lbfgs`]).
 
 use super::eval::{Iterate, phi};
-use super::{BOUNDARY_TOLERANCE, DesignError, MU_FLOOR, Run, StageEnd, StartOutcome, Stop};
+use super::{
+    BOUNDARY_TOLERANCE, DesignError, Run, StageEnd, StartOutcome, Stop, count_stall,
+    next_barrier_weight,
+};
 use crate::Mat;
 use std::collections::VecDeque;
 
@@ -216,16 +219,8 @@ impl Run<'_> {
                 lbfgs.push(&new.p.k - &x.p.k, y);
                 let f_old = x.phi(mu, lambda);
                 let f_new = new.phi(mu, lambda);
-                self.record_iterate(&new.p);
-                x = new;
-                if x.p.t > best.p.t {
-                    best = x.clone();
-                }
-                if (f_old - f_new).abs() < s.stall_tolerance * f_old.abs().max(1.0) {
-                    stall += 1;
-                } else {
-                    stall = 0;
-                }
+                self.accept(&mut x, new, &mut best);
+                count_stall(&mut stall, f_old, f_new, s);
                 best_ln_t.push_back(best.ln_t());
                 if best_ln_t.len() > s.progress_window + 1 {
                     best_ln_t.pop_front();
@@ -263,16 +258,10 @@ impl Run<'_> {
             // Stop after mu_final, unless an active constraint is still farther than the final
             // boundary search should move (then keep following the central path).
             let far = nu > 0.0 && x.slack(lambda) > 10.0 * BOUNDARY_TOLERANCE * lambda;
-            if mu <= s.mu_final * (1.0 + 1e-12) && !(far && mu > MU_FLOOR) {
-                break if end == StageEnd::Cap {
-                    Stop::StageCap
-                } else {
-                    Stop::Converged
-                };
-            }
-            mu *= s.mu_decrease;
-            if mu < s.mu_final && !far {
-                mu = s.mu_final;
+            match next_barrier_weight(s, mu, far) {
+                Some(next) => mu = next,
+                None if end == StageEnd::Cap => break Stop::StageCap,
+                None => break Stop::Converged,
             }
         };
         // The last iterate is the most accurate on the central path; prefer it unless an earlier

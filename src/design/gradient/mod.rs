@@ -349,7 +349,43 @@ enum StageEnd {
     Stop(Stop),
 }
 
+/// The barrier schedule after a stage at weight `mu` (L-BFGS and Newton): `None` when the run
+/// is over (`mu` at `mu_final`, unless the constraint is still active and `far` from the final
+/// boundary search, then the central path is followed down to [`MU_FLOOR`]), else the next
+/// weight `mu * mu_decrease`, clamped to `mu_final` unless `far`.
+fn next_barrier_weight(s: &GradientSettings, mu: f64, far: bool) -> Option<f64> {
+    if mu <= s.mu_final * (1.0 + 1e-12) && !(far && mu > MU_FLOOR) {
+        return None;
+    }
+    let next = mu * s.mu_decrease;
+    Some(if next < s.mu_final && !far {
+        s.mu_final
+    } else {
+        next
+    })
+}
+
+/// The stall counter of a start: one more when the objective changed from `f_old` to `f_new`
+/// by less than [`GradientSettings::stall_tolerance`] (relative), else back to zero.
+fn count_stall(stall: &mut usize, f_old: f64, f_new: f64, s: &GradientSettings) {
+    if (f_old - f_new).abs() < s.stall_tolerance * f_old.abs().max(1.0) {
+        *stall += 1;
+    } else {
+        *stall = 0;
+    }
+}
+
 impl Run<'_> {
+    /// Move a start to its accepted iterate `new`: record it, make it the current `x`, and the
+    /// `best` when its `T` is larger.
+    fn accept(&mut self, x: &mut Iterate, new: Iterate, best: &mut Iterate) {
+        self.record_iterate(&new.p);
+        *x = new;
+        if x.p.t > best.p.t {
+            *best = x.clone();
+        }
+    }
+
     /// Record an accepted iterate, thinned as in [`GradientSettings::record_history`].
     fn record_iterate(&mut self, p: &Point) {
         let stride = match self.iterations {

@@ -2,7 +2,7 @@
 //! [`super::InnerSolver::TrustRegionNewton`]): Steihaug–Toint CG with exact Hessian products.
 
 use super::eval::{Context, Iterate, phi};
-use super::{BOUNDARY_TOLERANCE, DesignError, MU_FLOOR, Run, StartOutcome, Stop};
+use super::{BOUNDARY_TOLERANCE, DesignError, Run, StartOutcome, Stop, next_barrier_weight};
 use crate::Mat;
 
 /// The trust-region norm at an iterate: the excess metric plus the constraint's normal
@@ -155,11 +155,7 @@ impl Run<'_> {
                     let new = self.ctx.iterate(p)?;
                     let lt_change = (new.ln_t() - x.ln_t()).abs() / x.ln_t().abs().max(1.0);
                     let f_change = (f0 - f1).abs() / f0.abs().max(1.0);
-                    self.record_iterate(&new.p);
-                    x = new;
-                    if x.p.t > best.p.t {
-                        best = x.clone();
-                    }
+                    self.accept(&mut x, new, &mut best);
                     // Converged stage: a full interior Newton step with a negligible decrease.
                     let tiny = pred <= 0.1 * s.stall_tolerance * f0.abs().max(1.0);
                     if (interior && tiny) || lt_change.max(f_change) < s.stall_tolerance {
@@ -179,16 +175,10 @@ impl Run<'_> {
             }
             let (nu, _) = self.ctx.kkt(&x);
             let far = nu > 0.0 && x.slack(lambda) > 10.0 * BOUNDARY_TOLERANCE * lambda;
-            if mu <= s.mu_final * (1.0 + 1e-12) && !(far && mu > MU_FLOOR) {
-                break if stall >= s.stall_iterations {
-                    Stop::Converged
-                } else {
-                    Stop::StageCap
-                };
-            }
-            mu *= s.mu_decrease;
-            if mu < s.mu_final && !far {
-                mu = s.mu_final;
+            match next_barrier_weight(s, mu, far) {
+                Some(next) => mu = next,
+                None if stall >= s.stall_iterations => break Stop::Converged,
+                None => break Stop::StageCap,
             }
             radius = radius.max(1e-3 * unit);
         };

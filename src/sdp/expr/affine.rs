@@ -137,16 +137,7 @@ impl From<f64> for Affine {
         Affine::constant(c)
     }
 }
-impl From<Scalar> for Affine {
-    fn from(s: Scalar) -> Self {
-        s.expr()
-    }
-}
-impl From<&Scalar> for Affine {
-    fn from(s: &Scalar) -> Self {
-        s.expr()
-    }
-}
+from_expr!(Affine: Scalar, &Scalar);
 impl From<&Affine> for Affine {
     fn from(a: &Affine) -> Self {
         a.clone()

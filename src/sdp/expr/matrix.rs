@@ -251,42 +251,37 @@ impl MatExpr {
 
     /// `c * self` for a constant `c` (`p x rows`).
     pub fn left_mul(&self, c: &Mat) -> MatExpr {
-        let (p, r) = (c.nrows(), c.ncols());
-        if r != self.rows {
-            return MatExpr::faulty(
-                p,
-                self.cols,
-                dim_fault_after(
-                    &self.fault,
-                    "mul",
-                    format!(
-                        "{p}x{r} constant times {}x{} expression",
-                        self.rows, self.cols
-                    ),
-                ),
-            );
-        }
-        self.const_product(p, self.cols, r, |i, j, k| (c[(i, k)], (k, j)))
+        self.const_mul(c, true)
     }
 
     /// `self * d` for a constant `d` (`cols x q`).
     pub fn right_mul(&self, d: &Mat) -> MatExpr {
-        let (r, q) = (d.nrows(), d.ncols());
-        if r != self.cols {
-            return MatExpr::faulty(
-                self.rows,
-                q,
-                dim_fault_after(
-                    &self.fault,
-                    "mul",
-                    format!(
-                        "{}x{} expression times {r}x{q} constant",
-                        self.rows, self.cols
-                    ),
-                ),
-            );
+        self.const_mul(d, false)
+    }
+
+    /// `c * self` (`left`) or `self * c` for a constant `c`; a misfit shape gives a faulty
+    /// expression of the product's shape.
+    fn const_mul(&self, c: &Mat, left: bool) -> MatExpr {
+        let (cr, cc) = (c.nrows(), c.ncols());
+        let (er, ec) = (self.rows, self.cols);
+        let (rows, cols, inner, fits) = if left {
+            (cr, ec, cc, cc == er)
+        } else {
+            (er, cc, cr, cr == ec)
+        };
+        if !fits {
+            let what = if left {
+                format!("{cr}x{cc} constant times {er}x{ec} expression")
+            } else {
+                format!("{er}x{ec} expression times {cr}x{cc} constant")
+            };
+            return MatExpr::faulty(rows, cols, dim_fault_after(&self.fault, "mul", what));
         }
-        self.const_product(self.rows, q, r, |i, j, k| (d[(k, j)], (i, k)))
+        if left {
+            self.const_product(rows, cols, inner, |i, j, k| (c[(i, k)], (k, j)))
+        } else {
+            self.const_product(rows, cols, inner, |i, j, k| (c[(k, j)], (i, k)))
+        }
     }
 
     /// The `rows x cols` product with a constant matrix (shapes already checked): entry `(i, j)`
@@ -377,67 +372,40 @@ impl MatExpr {
     }
 }
 
-impl From<&SymVar> for MatExpr {
-    fn from(v: &SymVar) -> Self {
-        v.expr()
-    }
-}
-impl From<SymVar> for MatExpr {
-    fn from(v: SymVar) -> Self {
-        v.expr()
-    }
-}
-impl From<&MatVar> for MatExpr {
-    fn from(v: &MatVar) -> Self {
-        v.expr()
-    }
-}
-impl From<MatVar> for MatExpr {
-    fn from(v: MatVar) -> Self {
-        v.expr()
-    }
-}
+from_expr!(MatExpr: &SymVar, SymVar, &MatVar, MatVar);
 impl From<&Mat> for MatExpr {
     fn from(m: &Mat) -> Self {
         MatExpr::from_const(m)
     }
 }
 
-macro_rules! matexpr_binops {
-    ($lhs:ty, $rhs:ty) => {
+/// `lhs + rhs` and `lhs - rhs` for a matrix expression `lhs` by `lhs.$by(&rhs, +-1.0)`
+/// (`add_scaled` for an expression `rhs`, `add_const` for a constant matrix).
+macro_rules! matexpr_add_sub {
+    ($lhs:ty, $rhs:ty, $by:ident) => {
         impl Add<$rhs> for $lhs {
             type Output = MatExpr;
             fn add(self, rhs: $rhs) -> MatExpr {
-                self.add_scaled(&rhs, 1.0)
+                self.$by(&rhs, 1.0)
             }
         }
         impl Sub<$rhs> for $lhs {
             type Output = MatExpr;
             fn sub(self, rhs: $rhs) -> MatExpr {
-                self.add_scaled(&rhs, -1.0)
+                self.$by(&rhs, -1.0)
             }
         }
     };
 }
-matexpr_binops!(MatExpr, MatExpr);
-matexpr_binops!(MatExpr, &MatExpr);
-matexpr_binops!(&MatExpr, MatExpr);
-matexpr_binops!(&MatExpr, &MatExpr);
+matexpr_add_sub!(MatExpr, MatExpr, add_scaled);
+matexpr_add_sub!(MatExpr, &MatExpr, add_scaled);
+matexpr_add_sub!(&MatExpr, MatExpr, add_scaled);
+matexpr_add_sub!(&MatExpr, &MatExpr, add_scaled);
 
+/// The operators between a matrix expression and a constant matrix, in either order.
 macro_rules! matexpr_constops {
     ($lhs:ty, $rhs:ty) => {
-        impl Add<$rhs> for $lhs {
-            type Output = MatExpr;
-            fn add(self, rhs: $rhs) -> MatExpr {
-                self.add_const(&rhs, 1.0)
-            }
-        }
-        impl Sub<$rhs> for $lhs {
-            type Output = MatExpr;
-            fn sub(self, rhs: $rhs) -> MatExpr {
-                self.add_const(&rhs, -1.0)
-            }
-        }
+        matexpr_add_sub!($lhs, $rhs, add_const);
         impl Mul<$rhs> for $lhs {
             type Output = MatExpr;
             fn mul(self, rhs: $rhs) -> MatExpr {

@@ -68,6 +68,18 @@ macro_rules! scaling_ops {
     };
 }
 
+/// `From<$src> for $target` by the source's `expr()`, for each listed source type (the variables
+/// and scalars, by value and by reference, into [`Affine`] and [`MatExpr`]).
+macro_rules! from_expr {
+    ($target:ty: $($src:ty),+) => {
+        $(impl From<$src> for $target {
+            fn from(v: $src) -> Self {
+                v.expr()
+            }
+        })+
+    };
+}
+
 mod affine;
 mod block;
 mod matrix;

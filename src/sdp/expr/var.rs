@@ -35,15 +35,13 @@ pub struct MatVar {
 
 /// A matrix-valued variable handle ([`SymVar`] or [`MatVar`]).
 pub trait MatrixVar {
-    /// Number of rows.
-    fn nrows(&self) -> usize;
-    /// Number of columns.
-    fn ncols(&self) -> usize;
-    /// Index of the unknown holding entry `(i, j)` (`i < nrows`, `j < ncols`).
+    /// `(rows, columns)`.
+    fn dims(&self) -> (usize, usize);
+    /// Index of the unknown holding entry `(i, j)` (`i < rows`, `j < columns`).
     fn unknown(&self, i: usize, j: usize) -> usize;
     /// The variable as a matrix expression (entry `(i, j)` is its unknown with coefficient 1).
     fn expr(&self) -> MatExpr {
-        let (r, c) = (self.nrows(), self.ncols());
+        let (r, c) = self.dims();
         let mut entries = Vec::with_capacity(r * c);
         for j in 0..c {
             for i in 0..r {
@@ -60,11 +58,8 @@ pub trait MatrixVar {
 }
 
 impl MatrixVar for SymVar {
-    fn nrows(&self) -> usize {
-        self.n
-    }
-    fn ncols(&self) -> usize {
-        self.n
+    fn dims(&self) -> (usize, usize) {
+        (self.n, self.n)
     }
     fn unknown(&self, i: usize, j: usize) -> usize {
         let (r, c) = if i <= j { (i, j) } else { (j, i) };
@@ -73,11 +68,8 @@ impl MatrixVar for SymVar {
 }
 
 impl MatrixVar for MatVar {
-    fn nrows(&self) -> usize {
-        self.rows
-    }
-    fn ncols(&self) -> usize {
-        self.cols
+    fn dims(&self) -> (usize, usize) {
+        (self.rows, self.cols)
     }
     fn unknown(&self, i: usize, j: usize) -> usize {
         self.offset + j * self.rows + i
