@@ -245,6 +245,26 @@ struct Handles {
     y_hat: crate::sdp::SymVar,
 }
 
+/// The pieces of the linearised split of one LMI of (17) in whitened variables: with the
+/// congruence `L (.) R` of the closed loop (`L = Sp`, `R = Sp^-1` for LMI1; `L = Sy^-1`,
+/// `R = Sy` for LMI2), the closed loop `M^ = L (A + BK) R` (an expression in `K`),
+/// `G_j = M^_j - X^_j` at the iterate, and `D = L B (K - K_j) R - (X^ - X^_j)`, for the
+/// whitened variable `X^` (`P^` or `Y^`) and its value `X^_j` at the iterate. `ke` is `K`,
+/// `dkk` is `K - K_j`, `mj` is `M_j = A + B K_j`.
+fn split_pieces(
+    pr: &Problem,
+    (l, r): (&Mat, &Mat),
+    (ke, dkk): (&MatExpr, &MatExpr),
+    mj: &Mat,
+    (x_hat, x_hat_j): (&MatExpr, &Mat),
+) -> (MatExpr, Mat, MatExpr) {
+    let lb = l * &pr.b;
+    let m_hat = (&lb * ke).right_mul(r) + &(l * &pr.a * r);
+    let g_j = &(l * mj * r) - x_hat_j;
+    let d = (&lb * dkk).right_mul(r) - (x_hat - x_hat_j);
+    (m_hat, g_j, d)
+}
+
 /// Build the subproblem (17) at `lin`, with `P = Sp P^ Sp` and `Y = Sy Y^ Sy`.
 ///
 /// By congruence with `Sp^-1` (LMI1) and `Sy^-1` (LMI2) the constraints become
@@ -278,13 +298,9 @@ fn build(
 
     // LMI1 in P^: [[Q^ - L_j, K^', F'], [K^, -R^-1, 0], [F, 0, -I]] ⪯ 0, F = (M_p + P^)/sqrt 2,
     // L_j = (G_j'G_j + G_j'D + D'G_j)/2, G_j = M_p,j - P^_j, D = Sp B (K - K_j) Sp^-1 - (P^ - P^_j).
-    let (sp, spi) = (&wp.s, &wp.s_inv);
-    let spb = sp * &pr.b;
-    let mp = (&spb * &ke).right_mul(spi) + &(sp * &pr.a * spi);
-    let mpj = sp * &mj * spi;
+    let spi = &wp.s_inv;
     let pj = wp.whiten(&lin.p);
-    let gj = &mpj - &pj;
-    let d = (&spb * &dkk).right_mul(spi) - (&pe - &pj);
+    let (mp, gj, d) = split_pieces(pr, (&wp.s, spi), (&ke, &dkk), &mj, (&pe, &pj));
     let gtd = d.left_mul(&gj.transpose());
     let lj = (&gtd + gtd.transpose()) * 0.5;
     let q_hat = wp.whiten(&ctx.fixed.q);
@@ -311,13 +327,8 @@ fn build(
     // LMI2 in Y^: [[-L'_j, Y^ G^{1/2}, F2], [G^{1/2} Y^, -I, 0], [F2', 0, -I]] ⪯ 0,
     // F2 = (M_y + Y^)/sqrt 2, L'_j = (H_j H_j' + H_j E' + E H_j')/2, H_j = M_y,j - Y^_j,
     // E = Sy^-1 B (K - K_j) Sy - (Y^ - Y^_j).
-    let (sy, syi) = (&wy.s, &wy.s_inv);
-    let syib = syi * &pr.b;
-    let my = (&syib * &ke).right_mul(sy) + &(syi * &pr.a * sy);
-    let myj = syi * &mj * sy;
     let yj = wy.whiten(&lin.y);
-    let hj = &myj - &yj;
-    let e = (&syib * &dkk).right_mul(sy) - (&ye - &yj);
+    let (my, hj, e) = split_pieces(pr, (&wy.s_inv, &wy.s), (&ke, &dkk), &mj, (&ye, &yj));
     let he = e.transpose().left_mul(&hj);
     let lpj = (&he + he.transpose()) * 0.5;
     let top2 = (-&lpj).add_const(&linalg::symmetrize(&(&hj * hj.transpose() * -0.5)), 1.0);

@@ -194,20 +194,21 @@ impl MatExpr {
         }
     }
 
+    /// A faulty expression of this one's shape: the operation `op` did not fit (`detail`), after
+    /// the fault `prior` if any.
+    fn misfit(&self, prior: &Option<Box<SdpError>>, op: &'static str, detail: String) -> MatExpr {
+        MatExpr::faulty(self.rows, self.cols, dim_fault_after(prior, op, detail))
+    }
+
     /// `self + f * other` (faulty if the shapes differ).
     pub fn add_scaled(&self, other: &MatExpr, f: f64) -> MatExpr {
         if self.shape() != other.shape() {
-            return MatExpr::faulty(
-                self.rows,
-                self.cols,
-                dim_fault_after(
-                    &first_fault(&self.fault, &other.fault),
-                    "add",
-                    format!(
-                        "{}x{} and {}x{}",
-                        self.rows, self.cols, other.rows, other.cols
-                    ),
-                ),
+            let prior = first_fault(&self.fault, &other.fault);
+            let (r, c) = other.shape();
+            return self.misfit(
+                &prior,
+                "add",
+                format!("{}x{} and {r}x{c}", self.rows, self.cols),
             );
         }
         MatExpr {
@@ -226,21 +227,12 @@ impl MatExpr {
     /// `self + f * m` for a constant `m` (faulty if the shapes differ).
     pub fn add_const(&self, m: &Mat, f: f64) -> MatExpr {
         if self.shape() != m.shape() {
-            return MatExpr::faulty(
-                self.rows,
-                self.cols,
-                dim_fault_after(
-                    &self.fault,
-                    "add",
-                    format!(
-                        "{}x{} expression and {}x{} constant",
-                        self.rows,
-                        self.cols,
-                        m.nrows(),
-                        m.ncols()
-                    ),
-                ),
+            let (r, c) = (m.nrows(), m.ncols());
+            let what = format!(
+                "{}x{} expression and {r}x{c} constant",
+                self.rows, self.cols
             );
+            return self.misfit(&self.fault, "add", what);
         }
         let mut out = self.clone();
         for (e, &c) in out.entries.iter_mut().zip(m.iter()) {
@@ -327,15 +319,8 @@ impl MatExpr {
     /// `(self + self') / 2` (faulty if not square).
     pub fn sym_part(&self) -> MatExpr {
         if self.rows != self.cols {
-            return MatExpr::faulty(
-                self.rows,
-                self.cols,
-                dim_fault_after(
-                    &self.fault,
-                    "sym_part",
-                    format!("of a non-square {}x{} expression", self.rows, self.cols),
-                ),
-            );
+            let what = format!("of a non-square {}x{} expression", self.rows, self.cols);
+            return self.misfit(&self.fault, "sym_part", what);
         }
         let n = self.rows;
         MatExpr::from_fn(n, n, |i, j| {
