@@ -1125,7 +1125,9 @@ fn achieved_within_bounds(problem: &Problem, nominal: &lqr::Lqr, b: &bounds::Bou
     let excess = m.lq_excess.max(0.0);
     let at = b.at(excess);
     let dist = linalg::spectral_norm(&(k - &nominal.k));
-    if at.f.is_finite() && dist.is_finite() {
+    // The excess is quadratic in `K - K*`: below ~1e-150 it underflows to 0 and `f(0) = 0`
+    // (`sweep_bounds/lemma1_excess_underflow`: `||K - K*|| = 1.4e-300`, excess 0).
+    if at.f.is_finite() && dist.is_finite() && (dist > 1e-150 || excess > 0.0) {
         assert!(
             dist <= at.f * (1.0 + BOUND_SLACK) + 1e-12 * nominal.k.norm(),
             "Lemma 1 fails: ||K - K*|| = {dist:e} > f({excess:e}) = {:e}",
@@ -1540,7 +1542,15 @@ fn check_dare(
     };
     let g2 = ch.solve(&bxa_s);
     let gscale = gain.norm() + g2.norm();
-    if moderate(gscale) {
+    // Forming `R + B'XB` and `B'XA + S'` cancels when the weight `[Q S; S' R]` is indefinite:
+    // the gain then carries rounding amplified by the ratio of the terms to the result
+    // (`discrete/dare_gain_cancellation`: amplification ~1e10, two evaluations 1.4e-6 apart).
+    let rx_min = linalg::sym_eigenvalues(&rx)
+        .iter()
+        .fold(f64::INFINITY, |m, v| m.min(v.abs()));
+    let amplification = (r.norm() + b.norm_squared() * x.norm()) / rx_min
+        + (b.norm() * x.norm() * a.norm() + s.norm()) / bxa_s.norm();
+    if moderate(gscale) && 16.0 * f64::EPSILON * amplification <= 1e-7 {
         assert!(
             (&g2 - gain).norm() <= 1e-6 * gscale,
             "DARE gain {gain} is not (R + B'XB)^-1 (B'XA + S') = {g2}"
