@@ -1125,9 +1125,12 @@ fn achieved_within_bounds(problem: &Problem, nominal: &lqr::Lqr, b: &bounds::Bou
     let excess = m.lq_excess.max(0.0);
     let at = b.at(excess);
     let dist = linalg::spectral_norm(&(k - &nominal.k));
-    // The excess is quadratic in `K - K*`: below ~1e-150 it underflows to 0 and `f(0) = 0`
-    // (`sweep_bounds/lemma1_excess_underflow`: `||K - K*|| = 1.4e-300`, excess 0).
-    if at.f.is_finite() && dist.is_finite() && (dist > 1e-150 || excess > 0.0) {
+    // The excess `tr(P~ V)` is quadratic in `K - K*` and scales with `R` and `V`: it can
+    // underflow to 0 (or lose its digits as a subnormal), where `f(0) = 0`
+    // (`sweep_bounds/lemma1_excess_underflow`: `||K - K*|| = 1.4e-300`, excess 0;
+    // `sweep_bounds/lemma1_excess_underflow_weights`: `R = 1e-300 I`, `V = 1e-24`,
+    // `||K - K*|| = 3.9`, excess 2e-324). Lemma 1 is asserted at a normal excess only.
+    if at.f.is_finite() && dist.is_finite() && excess.is_normal() {
         assert!(
             dist <= at.f * (1.0 + BOUND_SLACK) + 1e-12 * nominal.k.norm(),
             "Lemma 1 fails: ||K - K*|| = {dist:e} > f({excess:e}) = {:e}",
@@ -1873,7 +1876,23 @@ fn check_discrete_dual(
     }
     let j1 = d.metrics.trace_wv;
     let floor = (&p.c * &p.v * p.c.transpose()).trace();
-    if j1.is_finite() && floor.is_finite() && d.metrics.evidence.lyapunov_residual < 1e-10 {
+    // First-order bound on the error of the computed tr(W V): ||S^-1|| = ||S^-1(I)|| for the
+    // Stein operator S(X) = X - M'XM (a positive map's inverse attains its norm at I), times
+    // the rounding of the residual, eps (||M||^2 ||W|| + ||W|| + ||C'C||)
+    // (`discrete/gramian_floor_stein_conditioning`: tr(W V) 5.6e-8 below its floor tr(C V C')).
+    let s_inv = linalg::stein_adjoint(&m, &Mat::identity(p.n(), p.n()))
+        .map_or(f64::INFINITY, |y| y.x.norm());
+    let w_norm = d.metrics.w.norm();
+    let w_error = p.v.trace().abs()
+        * s_inv
+        * 16.0
+        * f64::EPSILON
+        * ((1.0 + m.norm().powi(2)) * w_norm + (p.c.transpose() * &p.c).norm());
+    if j1.is_finite()
+        && floor.is_finite()
+        && d.metrics.evidence.lyapunov_residual < 1e-10
+        && w_error <= 1e-10 * floor
+    {
         assert!(
             j1 >= floor * (1.0 - 1e-9),
             "discrete design has tr(W V) = {j1:e} < tr(C V C') = {floor:e}"

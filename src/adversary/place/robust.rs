@@ -155,6 +155,14 @@ pub(super) fn place_impl(
     // B = U_r S_r V_r'; U_1 spans the complement of range(B).
     let (u, sv) = full_left_svd(b)?;
     let smax = sv.first().cloned().unwrap_or(0.0);
+    // Entries near f64::MAX overflow the singular values: the rank below would count 0 and the
+    // eigenvector spaces would be empty (fuzz regression `place_singular_values_overflow`).
+    if !smax.is_finite() {
+        return Err(crate::linalg::LinalgError::NonFinite {
+            what: "the singular values of the input matrix (entries too large for double precision)",
+        }
+        .into());
+    }
     let r = sv
         .iter()
         .filter(|&&s| s > settings.rank_tolerance * smax)
@@ -169,6 +177,10 @@ pub(super) fn place_impl(
                 matrix: role.input(),
             });
         }
+    }
+    if r == 0 {
+        // B = 0 to working precision (the PBH test above normally reports it first).
+        return Err(PlaceError::SingularEigenvectors);
     }
     let u_r = u.columns(0, r).into_owned();
     let u_1 = u.columns(r, n - r).into_owned();
