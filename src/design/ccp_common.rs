@@ -8,9 +8,7 @@
 //! ladder of the conic solver, the run's counters ([`Tally`]) and its closing notes and result.
 
 use super::trace_inverse_ccp::{CcpSettings, FEASIBILITY_TOLERANCE};
-use super::{
-    Budget, DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status,
-};
+use super::{Budget, DesignError, DesignResult, IterationRecord, Method, SolverInfo, Status};
 use crate::Mat;
 use crate::linalg;
 use crate::lqr::Lqr;
@@ -313,24 +311,17 @@ impl Tally {
                 "the result violates the constraint: slack {slack:.3e}"
             ));
         }
-        Ok(DesignResult {
-            objective: Objective::TraceInverse,
-            method: Method::Ccp,
-            lambda,
-            status,
-            constraint_slack: slack,
-            dual_multiplier: None,
-            solver: SolverInfo {
-                iterations: self.ip_total,
-                primal_residual: self.residuals.0,
-                dual_residual: self.residuals.1,
-                solve_seconds: start.elapsed().as_secs_f64(),
-                riccati_solves: None,
-            },
-            metrics,
-            history: Some(history),
-            notes,
-        })
+        let solver = SolverInfo {
+            iterations: self.ip_total,
+            primal_residual: self.residuals.0,
+            dual_residual: self.residuals.1,
+            solve_seconds: start.elapsed().as_secs_f64(),
+            riccati_solves: None,
+        };
+        let (method, history) = (Method::Ccp, Some(history));
+        Ok(DesignResult::problem2(
+            method, lambda, status, metrics, solver, history, notes,
+        ))
     }
 }
 

@@ -44,7 +44,7 @@
 //! optimum (weak duality), so `K_nu` is optimal to `nu (lambda - excess)`; certified when
 //! that is below [`GAP_TOLERANCE`] `tr(W V)`, [`Status::ConstraintInactive`] otherwise.
 //!
-//! # The SDP ([`solve_sdp`])
+//! # The SDP (`solve_sdp`, through [`super::trace_sdp::solve_budgeted`])
 //!
 //! ```text
 //! minimise    tr(C S C')
@@ -261,15 +261,16 @@ pub fn solve_dual(
 }
 
 /// Problem 1 for a discrete plant by the SDP of the module docs. `nominal` is the DLQR design
-/// of `problem`; the problem has no cross weight.
-pub fn solve_sdp(
+/// of `problem`; the problem has no cross weight. The front door is
+/// [`super::trace_sdp::solve_budgeted`], which checks `lambda` and hands a discrete problem to
+/// this function.
+pub(super) fn solve_sdp(
     problem: &Problem,
     nominal: &Lqr,
     lambda: f64,
     settings: &SdpDesignSettings,
     budget: &super::Budget,
 ) -> Result<DesignResult, DesignError> {
-    check_positive("lambda", lambda)?;
     let run = Problem1Run::new((problem, nominal), lambda, settings.epsilon, Method::Sdp);
     let (a, b, c, v) = (&problem.a, &problem.b, &problem.c, &problem.v);
     let build = || -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError> {

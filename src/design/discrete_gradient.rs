@@ -38,7 +38,7 @@
 //! is a KKT point (a local optimum of a nonconvex problem), not a certified global optimum.
 
 use super::gradient::GradientSettings;
-use super::{DesignError, DesignResult, Method, Objective, SolverInfo, Status, check_positive};
+use super::{DesignError, DesignResult, Method, SolverInfo, Status};
 use crate::Mat;
 use crate::linalg::{self, SteinSolver};
 use crate::lqr::Lqr;
@@ -128,15 +128,14 @@ fn kkt(e: &Evaluation, k: &Mat, k_star: &Mat) -> (f64, f64) {
 }
 
 /// Problem 2 for a discrete plant (module docs). `nominal` is the DLQR design of `problem`; the
-/// problem has no cross weight.
-pub fn solve(
+/// problem has no cross weight. The front door is [`super::gradient::solve`], which checks
+/// `lambda` and `epsilon` and hands a discrete problem to this function.
+pub(super) fn solve(
     problem: &Problem,
     nominal: &Lqr,
     lambda: f64,
     settings: &GradientSettings,
 ) -> Result<DesignResult, DesignError> {
-    check_positive("lambda", lambda)?;
-    check_positive("epsilon", settings.epsilon)?;
     let start = Instant::now();
     let eps = settings.epsilon;
     let (rows, cols) = (problem.m(), problem.n());
@@ -266,23 +265,9 @@ pub fn solve(
         evaluate(problem, nominal, &nominal.k, eps).map_or(f64::NAN, |e| e.t)
     ));
     let m = metrics::evaluate(problem, nominal, &k_best, Some(eps))?;
-    let slack = lambda - m.lq_excess;
-    Ok(DesignResult {
-        objective: Objective::TraceInverse,
-        method: Method::Gradient,
-        lambda,
-        status,
-        constraint_slack: slack,
-        dual_multiplier: None,
-        solver: SolverInfo {
-            iterations,
-            primal_residual: None,
-            dual_residual: None,
-            solve_seconds: start.elapsed().as_secs_f64(),
-            riccati_solves: None,
-        },
-        metrics: m,
-        history: None,
-        notes,
-    })
+    let solver = SolverInfo::iterative(iterations, start.elapsed().as_secs_f64());
+    let method = Method::Gradient;
+    Ok(DesignResult::problem2(
+        method, lambda, status, m, solver, None, notes,
+    ))
 }

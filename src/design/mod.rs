@@ -329,7 +329,46 @@ impl<M: CheckedMetrics> DesignResult<M> {
     }
 }
 
+impl DesignResult {
+    /// A Problem 2 result of `method` (the gradient methods, the CCPs): the gain's `metrics`,
+    /// the slack `lambda - tr((P - P*) V)` from them, no dual multiplier.
+    pub(crate) fn problem2(
+        method: Method,
+        lambda: f64,
+        status: Status,
+        metrics: GainMetrics,
+        solver: SolverInfo,
+        history: Option<Vec<IterationRecord>>,
+        notes: Vec<String>,
+    ) -> Self {
+        DesignResult {
+            objective: Objective::TraceInverse,
+            method,
+            lambda,
+            status,
+            constraint_slack: lambda - metrics.lq_excess,
+            dual_multiplier: None,
+            solver,
+            metrics,
+            history,
+            notes,
+        }
+    }
+}
+
 impl SolverInfo {
+    /// The statistics of a method without a conic solver or Riccati solves (the gradient
+    /// methods): iterations and seconds.
+    pub fn iterative(iterations: usize, solve_seconds: f64) -> Self {
+        SolverInfo {
+            iterations,
+            primal_residual: None,
+            dual_residual: None,
+            solve_seconds,
+            riccati_solves: None,
+        }
+    }
+
     /// The statistics of a dual search: iterations, seconds, Riccati solves (no conic solver).
     pub fn dual(iterations: usize, solve_seconds: f64, riccati_solves: usize) -> Self {
         SolverInfo {

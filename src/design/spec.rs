@@ -295,8 +295,9 @@ pub fn solve_with(
         budget: budget.clone(),
         ..spec.dual_settings()
     };
-    // Each method has a continuous and a discrete solver of the same signature; the discrete
-    // method was checked available above (the low-rank search is continuous only).
+    // The dual search and the CCP have a continuous and a discrete solver of the same signature
+    // (the SDP's and the gradient method's front doors dispatch by time domain themselves); the
+    // discrete method was checked available above (the low-rank search is continuous only).
     let discrete = problem.is_discrete();
     let method = if discrete {
         discrete_method(spec)
@@ -314,12 +315,7 @@ pub fn solve_with(
             solve(problem, nominal, lambda, &dual)
         }
         Method::Sdp => {
-            let solve = if discrete {
-                super::discrete::solve_sdp
-            } else {
-                trace_sdp::solve_budgeted
-            };
-            solve(problem, nominal, lambda, &spec.sdp_settings(), &budget)
+            trace_sdp::solve_budgeted(problem, nominal, lambda, &spec.sdp_settings(), &budget)
         }
         Method::Ccp => {
             let solve = if discrete {
@@ -337,12 +333,7 @@ pub fn solve_with(
             )
         }
         Method::Gradient => {
-            let solve = if discrete {
-                super::discrete_gradient::solve
-            } else {
-                gradient::solve
-            };
-            solve(problem, nominal, lambda, &budgeted_gradient(spec, &budget))
+            gradient::solve(problem, nominal, lambda, &budgeted_gradient(spec, &budget))
         }
     }
 }

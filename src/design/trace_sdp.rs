@@ -123,6 +123,9 @@ pub fn solve_budgeted(
     budget: &Budget,
 ) -> Result<DesignResult, DesignError> {
     check_positive("lambda", lambda)?;
+    if problem.is_discrete() {
+        return super::discrete::solve_sdp(problem, nominal, lambda, settings, budget);
+    }
     let start = Instant::now();
     let (a, b, c, v) = (&problem.a, &problem.b, &problem.c, &problem.v);
     let build = || -> Result<(Model, crate::sdp::MatVar, crate::sdp::SymVar), DesignError> {

@@ -99,7 +99,7 @@ mod polish;
 pub use polish::{POLISH_ITERATIONS, POLISH_MAX_ENTRIES};
 
 use super::{
-    CancelToken, DesignError, DesignResult, IterationRecord, Method, Objective, SolverInfo, Status,
+    CancelToken, DesignError, DesignResult, IterationRecord, Method, SolverInfo, Status,
     check_positive, trace_dual,
 };
 use crate::Mat;
@@ -562,6 +562,8 @@ fn run_start<'a>(
 }
 
 /// Solve Problem 2 by the barrier quasi-Newton method. `nominal` is the LQR design of `problem`.
+/// A discrete-time problem (without cross weight) is solved by the discrete twin,
+/// [`super::discrete_gradient`], under the same settings.
 ///
 /// The starts (`K*`, the Problem 1 optimum, the warm starts) are independent; with
 /// [`GradientSettings::parallel_starts`] they run on rayon's pool (two at a time on two cores),
@@ -576,6 +578,9 @@ pub fn solve(
     use rayon::prelude::*;
     check_positive("lambda", lambda)?;
     check_positive("epsilon", settings.epsilon)?;
+    if problem.is_discrete() {
+        return super::discrete_gradient::solve(problem, nominal, lambda, settings);
+    }
     if let Some(d) = settings.time_limit {
         check_positive("time_limit (seconds)", d.as_secs_f64())?;
     }
@@ -730,22 +735,15 @@ pub fn solve(
             "constraint violated on recomputation: slack {slack:.3e}"
         ));
     }
-    Ok(DesignResult {
-        objective: Objective::TraceInverse,
-        method: Method::Gradient,
+    let solver = SolverInfo::iterative(run.iterations, start.elapsed().as_secs_f64());
+    let history = settings.record_history.then_some(run.history);
+    Ok(DesignResult::problem2(
+        Method::Gradient,
         lambda,
         status,
-        constraint_slack: slack,
-        dual_multiplier: None,
-        solver: SolverInfo {
-            iterations: run.iterations,
-            primal_residual: None,
-            dual_residual: None,
-            solve_seconds: start.elapsed().as_secs_f64(),
-            riccati_solves: None,
-        },
-        metrics: m,
-        history: settings.record_history.then_some(run.history),
-        notes: run.notes,
-    })
+        m,
+        solver,
+        history,
+        run.notes,
+    ))
 }
