@@ -151,7 +151,7 @@ const FIGURE1_TITLE: &str =
 /// The report's figures that these results can draw, in order, with their captions.
 pub fn figure_files(res: &Results) -> Vec<FigureFile> {
     let mut out = Vec::new();
-    if let Some(s) = &res.sweep {
+    if let Some(s) = &res.sweep.report {
         out.push(FigureFile {
             stem: "fig1_tradeoff",
             figure: figures::figure1(
@@ -161,7 +161,7 @@ pub fn figure_files(res: &Results) -> Vec<FigureFile> {
                     plot::tick_label(s.epsilon)
                 ),
                 "T(λ) (Algorithm 2, CCP, scaled split)",
-                Some(("T(λ) (gradient method)", &res.sweep_gradient)),
+                Some(("T(λ) (gradient method)", &res.sweep.gradient)),
             ),
             alt: "Figure 1: trade-off between observability and performance, with the Section III bounds",
             caption: "**Figure 1.** Minimum values of Problem 1 (left, `J₁ = min tr(WV)`) and Problem 2 (right, `T = max tr(W_ε⁻¹V⁻¹)`) over λ on the intuitive example, with the bounds of Section III: Theorem 2.1's lower bound on J₁, Theorem 2.2's and Proposition 1's upper bounds on T.",
@@ -302,7 +302,7 @@ fn intuitive_section(b: &mut Vec<Block>, res: &Results) {
 fn sweep_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
     let title = "Figures 1 and 2: the trade-off and the bounds of Section III";
     section(b, res, (title, "fig12"), "Figures 1-2");
-    if let Some(s) = &res.sweep {
+    if let Some(s) = &res.sweep.report {
         b.push(p(format!(
             "{} values of λ from {} to {} (log-spaced; the range starts below λ* so that Theorem 2.2's bound shows). Problem 1 by the dual search (exact; it agrees with Algorithm 1, see below), Problem 2 by Algorithm 2 (scaled split) with the gradient method's values as extra markers; the bounds are Theorem 2 and Proposition 1, checked on every designed gain ({} of {} points certified). λ* of Theorem 2.2 is {}: above it the Theorem 2.2 bound on T is infinite.",
             s.points.len(),
@@ -318,8 +318,8 @@ fn sweep_section(b: &mut Vec<Block>, res: &Results, figs: &[FigureRef]) {
             b.push(Block::Figure(f.clone()));
         }
     }
-    if res.sweep.is_some() {
-        b.push(findings_block(&res.sweep_findings));
+    if res.sweep.report.is_some() {
+        b.push(findings_block(&res.sweep.findings));
     }
 }
 

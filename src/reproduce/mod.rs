@@ -44,7 +44,6 @@ use crate::design::{DesignResult, DesignSpec, Hooks};
 use crate::lqr::{self, Lqr};
 use crate::model::Problem;
 use crate::report::plot::Figure;
-use crate::sweep::{ObjectiveOutcome, SweepReport};
 use crate::verdict::Certification;
 use serde::Serialize;
 use serde_json::Value;
@@ -144,14 +143,10 @@ pub struct Results {
     pub intuitive: Option<IntuitiveResults>,
     /// Section V-B, Table I and Figure 3.
     pub admire: Option<AdmireResults>,
-    /// Figures 1 and 2 (`advobs sweep`'s JSON; Problem 2 by Algorithm 2 with the scaled split).
-    pub sweep: Option<SweepReport>,
-    /// The gradient method at the sweep's `lambda` values (Figure 1's extra markers), with the
-    /// bounds checked as `advobs sweep` does; informational (not counted for the exit code).
-    pub sweep_gradient: Vec<ObjectiveOutcome>,
-    /// The paper's findings about Figure 1 (the bounds of Section III on the intuitive
-    /// example), checked on the sweep.
-    pub sweep_findings: Vec<Finding>,
+    /// Figures 1 and 2, the gradient method's extra markers and the findings about Figure 1
+    /// (the keys `sweep`, `sweep_gradient`, `sweep_findings`).
+    #[serde(flatten)]
+    pub sweep: sweep::SweepOut,
     /// Figure 4.
     pub figure4: Option<Figure4Results>,
     /// Problem 1 by both methods.
@@ -291,10 +286,6 @@ pub fn run(
         },
     );
     let wall_seconds = start.elapsed().as_secs_f64();
-    let (sweep_report, sweep_gradient, sweep_findings) = match sweep_out.0 {
-        Some(s) => (Some(s.report), s.gradient, s.findings),
-        None => (None, Vec::new(), Vec::new()),
-    };
     let stages = vec![
         intuitive.1,
         sweep_out.1,
@@ -312,9 +303,7 @@ pub fn run(
         stages,
         intuitive: intuitive.0,
         admire: admire.0,
-        sweep: sweep_report,
-        sweep_gradient,
-        sweep_findings,
+        sweep: sweep_out.0,
         figure4: fig4.0,
         problem1_agreement: agreement.0,
         discrete: discrete.0,
@@ -351,7 +340,7 @@ impl Results {
         if let Some(d) = &self.discrete {
             out.push(("figures/figd_trajectories.csv".into(), d.csv()));
         }
-        if let Some(s) = &self.sweep {
+        if let Some(s) = &self.sweep.report {
             out.push((
                 "figures/fig1_sweep.csv".into(),
                 crate::sweep::sweep_csv(&s.points),

@@ -15,6 +15,7 @@ use crate::model::Problem;
 use crate::report::format::sig;
 use crate::sweep::{self, ObjectiveOutcome, SweepObjective, SweepReport, SweepSpec};
 use crate::verdict::Certification;
+use serde::Serialize;
 use std::time::Instant;
 
 /// The stage's name.
@@ -30,13 +31,22 @@ pub const POINTS: usize = 21;
 /// Points of the quick sweep.
 pub const QUICK_POINTS: usize = 7;
 
-/// The sweep, the gradient method's extra markers and the findings about Figure 1.
+/// The stage's results: the sweep, the gradient method's extra markers and the findings about
+/// Figure 1 (in `results.json` as the keys `sweep`, `sweep_gradient` and `sweep_findings`;
+/// `Default`: the stage failed).
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct SweepOut {
-    /// The sweep (Figures 1 and 2).
-    pub report: SweepReport,
-    /// The gradient method at the same lambdas (extra markers in Figure 1; not counted).
+    /// Figures 1 and 2 (`advobs sweep`'s JSON; Problem 2 by Algorithm 2 with the scaled split;
+    /// `None`: the stage failed).
+    #[serde(rename = "sweep")]
+    pub report: Option<SweepReport>,
+    /// The gradient method at the sweep's `lambda` values (Figure 1's extra markers), with the
+    /// bounds checked as `advobs sweep` does; informational (not counted for the exit code).
+    #[serde(rename = "sweep_gradient")]
     pub gradient: Vec<ObjectiveOutcome>,
-    /// The paper's findings about Figure 1, checked ([`findings::figure1_findings`]).
+    /// The paper's findings about Figure 1 (the bounds of Section III on the intuitive
+    /// example), checked on the sweep ([`findings::figure1_findings`]).
+    #[serde(rename = "sweep_findings")]
     pub findings: Vec<Finding>,
 }
 
@@ -48,10 +58,13 @@ pub fn stage(
     nominal: &Lqr,
     quick: bool,
     deadline: Option<Instant>,
-) -> (Option<SweepOut>, StageRecord) {
+) -> (SweepOut, StageRecord) {
     let start = Instant::now();
     let base = DesignSpec::for_problem(problem);
-    let fail = |msg: String| (None, StageRecord::new(NAME, start, false, true, vec![msg]));
+    let fail = |msg: String| {
+        let rec = StageRecord::new(NAME, start, false, true, vec![msg]);
+        (SweepOut::default(), rec)
+    };
     let bounds = match Bounds::new(problem, nominal, base.epsilon) {
         Ok(b) => b,
         Err(e) => return fail(format!("bounds: {e}")),
@@ -123,11 +136,11 @@ pub fn stage(
     let findings = findings::figure1_findings(&report, &nominal_m);
     let rec = StageRecord::new(NAME, start, all_ok, failed_points > 0, notes);
     (
-        Some(SweepOut {
-            report,
+        SweepOut {
+            report: Some(report),
             gradient,
             findings,
-        }),
+        },
         rec,
     )
 }
