@@ -58,7 +58,7 @@
 //! `F = B'XA + S'`, `K = (R + B'XB)^-1 F`.
 
 use super::dense::{as_faer, from_faer, matmul};
-use super::riccati::RiccatiRefinement;
+use super::riccati_shared::RiccatiRefinement;
 use super::stein::SteinSolver;
 use super::{LinalgError, check_finite, check_shape, symmetrize};
 use crate::Mat;
@@ -149,7 +149,7 @@ struct Problem {
 }
 
 fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: Option<&Mat>) -> Result<Problem, LinalgError> {
-    let (n, m) = super::riccati::check_dimensions(a, b, q, r)?;
+    let (n, m) = super::riccati_shared::check_dimensions(a, b, q, r)?;
     let s = match s {
         Some(s) => {
             check_shape(s, n, m, "S")?;
@@ -161,7 +161,7 @@ fn validate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: Option<&Mat>) -> Result<Probl
         check_finite(mat, what)?;
     }
     // As for the CARE: a non-symmetric Q or R would be silently symmetrised.
-    super::riccati::check_symmetric(q, r)?;
+    super::riccati_shared::check_symmetric(q, r)?;
     Ok(Problem {
         q: symmetrize(q),
         r: symmetrize(r),
@@ -635,7 +635,7 @@ fn refine_and_certify(
 
 #[cfg(test)]
 mod tests {
-    use super::super::riccati::assert_no_stabilizing_solution;
+    use super::super::riccati_shared::assert_no_stabilizing_solution;
     use super::*;
     use nalgebra::dmatrix;
 

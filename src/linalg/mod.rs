@@ -19,6 +19,7 @@ pub mod pbh;
 pub mod psd;
 pub(crate) mod recsy;
 pub mod riccati;
+mod riccati_shared;
 pub(crate) mod schur;
 pub mod stein;
 
@@ -28,7 +29,8 @@ pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows
 pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
 pub use lyapunov::{Lyapunov, LyapunovSolver, lyap, lyap_adjoint};
 pub use psd::{min_sym_eigenvalue, sym_sqrt};
-pub use riccati::{Care, CareSettings, RiccatiRefinement, care, care_warm, care_with};
+pub use riccati::{Care, CareSettings, care, care_warm, care_with};
+pub use riccati_shared::RiccatiRefinement;
 pub use stein::{Stein, SteinSolver, stein, stein_adjoint};
 
 /// Errors of the linear-algebra layer.
