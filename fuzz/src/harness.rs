@@ -1898,9 +1898,15 @@ fn check_discrete_dual(
             "discrete design has tr(W V) = {j1:e} < tr(C V C') = {floor:e}"
         );
     }
+    // Near the unit circle the Gramians' digits go (`1 / (1 - rho^2)` of rounding;
+    // `discrete/theorem2d_near_marginal`: `A = 1`, `Q = -6e-39`, `rho = 1 - 2.5e-13`, `tr(W V)`
+    // 4e-4 under the bound): the bound is asserted with both loops at least 1e-6 inside.
+    let margin = |r: f64| r < 1.0 - 1e-6;
     if let Some(b) = bnds
         && b.lyapunov_residual < 1e-10
         && d.metrics.evidence.lyapunov_residual < 1e-10
+        && margin(rho)
+        && nominal.spectral_radius.is_some_and(margin)
     {
         let lb = b.trace_lower_bound(lambda);
         if lb.is_finite() && j1.is_finite() && lb > 1e-200 {

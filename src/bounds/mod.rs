@@ -445,14 +445,21 @@ impl Bounds {
             return end;
         }
         let (c, q) = (self.lemma1_c(), self.lemma1_q());
-        // `q x^2` alone can overflow where the quotient does not (`q ~ 1e300` from weights at
-        // 1e-300: fuzz regression `sweep_bounds/lambda_of_f_overflow`): divide first, and
-        // multiply in the order that stays finite.
-        let t = x / (1.0 + 2.0 * c * x);
-        let lambda_p = [q * t * x, q * (t * x), (q * t) * x, t * (q * x)]
-            .into_iter()
-            .find(|v| v.is_finite())
-            .unwrap_or(f64::INFINITY);
+        // `q x^2` alone can overflow or underflow where the quotient does not (`q ~ 1e300` from
+        // weights at 1e-300: fuzz regressions `sweep_bounds/lambda_of_f_overflow` and
+        // `lambda_of_f_underflow`): outside the normal range, the same quotient in logarithms.
+        let d = 1.0 + 2.0 * c * x;
+        let direct = q * x * x / d;
+        let lambda_p = if direct.is_normal() || q == 0.0 {
+            direct
+        } else {
+            let ln_d = if d.is_finite() {
+                d.ln()
+            } else {
+                (2.0 * c).ln() + x.ln()
+            };
+            (q.ln() + 2.0 * x.ln() - ln_d).exp()
+        };
         match &self.discrete {
             // f = min(f_s, f_p) >= x exactly when lambda is at least both inverses.
             Some(d) => lambda_p.max(x * x * d.min_eig_v * d.min_eig_rhat),
