@@ -1216,7 +1216,21 @@ fn robustness_checks(x: &SolverInput, problem: &Problem, nominal: &lqr::Lqr) {
                 sup.trace_wv
             );
         }
-        if p > 1 {
+        // First-order bound on the rounding of the Gramians' traces (`||Omega^-1|| =
+        // ||Omega^-1(I)||`, the residual's rounding `eps (2 ||M|| ||W|| + ||C'C||)` with
+        // `||W|| <= ||Omega^-1|| ||C'C||`; `sweep_bounds/gramian_additivity_conditioning`:
+        // traces ~1.8e-10, 1e-3 apart).
+        let omega_inv = linalg::lyap_adjoint(&m, &Mat::identity(m.nrows(), m.nrows()))
+            .map_or(f64::INFINITY, |y| y.x.norm());
+        let ctc = (problem.c.transpose() * &problem.c).norm();
+        let w_error = p as f64
+            * problem.v.trace().abs()
+            * omega_inv
+            * 16.0
+            * f64::EPSILON
+            * ctc
+            * (2.0 * scale * omega_inv + 1.0);
+        if p > 1 && w_error <= 0.1 * BOUND_SLACK * sup.trace_wv.abs() {
             let sum: f64 = cert
                 .subsets
                 .iter()
@@ -1862,12 +1876,30 @@ fn check_discrete_dual(
         && rho < 1.0 - 1e-6
     {
         let cond = (1.0 + m.norm().powi(2)) * pk.x.norm() / stage.norm();
+        // First-order bounds on the errors of tr(P_K V) and of J* through the Stein operators
+        // `X - M'XM` of the two closed loops (`||S^-1|| = ||S^-1(I)||`, a positive map;
+        // `discrete/dare_excess_stein_conditioning`: excess 1.2e-5 over lambda at condition
+        // estimate 1.3e3).
+        let stein_error = |m: &Mat, x: &Mat, rhs: &Mat| {
+            let s_inv = linalg::stein_adjoint(m, &Mat::identity(p.n(), p.n()))
+                .map_or(f64::INFINITY, |y| y.x.norm());
+            p.v.trace().abs()
+                * s_inv
+                * 16.0
+                * f64::EPSILON
+                * ((1.0 + m.norm().powi(2)) * x.norm() + rhs.norm())
+        };
+        let mstar = &p.a + &p.b * &nominal.k;
+        let kstar = &nominal.k;
+        let nks = &nw * kstar;
+        let stage_star = &p.q + kstar.transpose() * &p.r * kstar + &nks + nks.transpose();
+        let error = stein_error(&m, &pk.x, &stage) + stein_error(&mstar, &nominal.p, &stage_star);
         excess_within_budget(
             &pk.x,
             pk.residual,
             cond,
             true,
-            0.0,
+            error,
             p,
             nominal,
             lambda,
