@@ -1880,20 +1880,25 @@ fn check_discrete_dual(
         // `X - M'XM` of the two closed loops (`||S^-1|| = ||S^-1(I)||`, a positive map;
         // `discrete/dare_excess_stein_conditioning`: excess 1.2e-5 over lambda at condition
         // estimate 1.3e3).
-        let stein_error = |m: &Mat, x: &Mat, rhs: &Mat| {
+        // The DARE's residual rounds in `A'XA` and `B'XB`, not in the closed loop's products
+        // (`discrete/dare_excess_sampled_conditioning`: `A_d ~ 1.3e6` after `c2d`, `J*` off by
+        // 9e-6 against an 80-digit Hewer iteration; the design's own excess is within lambda).
+        let stein_error = |m: &Mat, x: &Mat, rhs: &Mat, products: f64| {
             let s_inv = linalg::stein_adjoint(m, &Mat::identity(p.n(), p.n()))
                 .map_or(f64::INFINITY, |y| y.x.norm());
             p.v.trace().abs()
                 * s_inv
                 * 16.0
                 * f64::EPSILON
-                * ((1.0 + m.norm().powi(2)) * x.norm() + rhs.norm())
+                * ((1.0 + products) * x.norm() + rhs.norm())
         };
         let mstar = &p.a + &p.b * &nominal.k;
         let kstar = &nominal.k;
         let nks = &nw * kstar;
         let stage_star = &p.q + kstar.transpose() * &p.r * kstar + &nks + nks.transpose();
-        let error = stein_error(&m, &pk.x, &stage) + stein_error(&mstar, &nominal.p, &stage_star);
+        let dare_products = p.a.norm().powi(2) + (p.b.norm() * kstar.norm()).powi(2);
+        let error = stein_error(&m, &pk.x, &stage, m.norm().powi(2))
+            + stein_error(&mstar, &nominal.p, &stage_star, dare_products);
         excess_within_budget(
             &pk.x,
             pk.residual,
