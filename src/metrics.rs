@@ -195,13 +195,7 @@ impl Evidence {
     /// The checks of [`crate::verdict`] that this evidence fails (empty: it passes): residuals
     /// at most [`crate::verdict::RESIDUAL_LIMIT`], a strictly stable closed loop. NaN fails.
     pub fn check(&self) -> Vec<Reason> {
-        let mut reasons: Vec<Reason> = [
-            Reason::riccati_residual(self.riccati_residual),
-            Reason::lyapunov_residual(self.lyapunov_residual),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
+        let mut reasons = Reason::residuals(self.riccati_residual, self.lyapunov_residual);
         match self.spectral_radius {
             Some(rho) => {
                 if !(rho < 1.0) {

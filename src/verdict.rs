@@ -80,6 +80,18 @@ impl Reason {
     pub fn lyapunov_residual(value: f64) -> Option<Reason> {
         (!(value <= RESIDUAL_LIMIT)).then_some(Reason::LyapunovResidual { value })
     }
+
+    /// The reasons of both equation residuals (Riccati first), empty when both are within
+    /// [`RESIDUAL_LIMIT`].
+    pub fn residuals(riccati: f64, lyapunov: f64) -> Vec<Reason> {
+        [
+            Reason::riccati_residual(riccati),
+            Reason::lyapunov_residual(lyapunov),
+        ]
+        .into_iter()
+        .flatten()
+        .collect()
+    }
 }
 
 /// Whether a result is certified, with the reasons when it is not.

@@ -218,13 +218,7 @@ impl LowRankGainEvidence {
     /// The checks of [`crate::verdict`] this evidence fails: residuals at most
     /// [`RESIDUAL_LIMIT`](crate::verdict::RESIDUAL_LIMIT) (NaN fails), the two routes to `J_s` in agreement.
     pub fn check(&self) -> Vec<Reason> {
-        let mut reasons: Vec<Reason> = [
-            Reason::riccati_residual(self.riccati_residual),
-            Reason::lyapunov_residual(self.lyapunov_residual),
-        ]
-        .into_iter()
-        .flatten()
-        .collect();
+        let mut reasons = Reason::residuals(self.riccati_residual, self.lyapunov_residual);
         if !(self.low_rank.cost_consistency <= 1e-6) {
             reasons.push(Reason::Check {
                 what: format!(
