@@ -1912,7 +1912,11 @@ fn check_discrete_dual(
         );
     }
     let j1 = d.metrics.trace_wv;
-    let floor = (&p.c * &p.v * p.c.transpose()).trace();
+    // The floor is tr(fl(C'C) V), the floor of the Gramian as the design forms it: `C'C`
+    // underflows where `C V C'` need not (`discrete/gramian_ctc_underflow`: `C = 4.5e-187`,
+    // `C'C = 0`, `V ~ 1e150`, `tr(C V C') = 2.1e-223`, `W = 0`); it is asserted when normal.
+    let ctc = p.c.transpose() * &p.c;
+    let floor = (&ctc * &p.v).trace();
     // First-order bound on the error of the computed tr(W V): ||S^-1|| = ||S^-1(I)|| for the
     // Stein operator S(X) = X - M'XM (a positive map's inverse attains its norm at I), times
     // the rounding of the residual, eps (||M||^2 ||W|| + ||W|| + ||C'C||)
@@ -1924,9 +1928,9 @@ fn check_discrete_dual(
         * s_inv
         * 16.0
         * f64::EPSILON
-        * ((1.0 + m.norm().powi(2)) * w_norm + (p.c.transpose() * &p.c).norm());
+        * ((1.0 + m.norm().powi(2)) * w_norm + ctc.norm());
     if j1.is_finite()
-        && floor.is_finite()
+        && floor.is_normal()
         && d.metrics.evidence.lyapunov_residual < 1e-10
         && w_error <= 1e-10 * floor
     {
