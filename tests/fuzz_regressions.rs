@@ -434,6 +434,62 @@ fn zero_order_hold_with_mismatched_shapes_is_none() {
     assert_eq!(z.q.norm() + z.r.norm() + z.n.norm(), 0.0);
 }
 
+/// `nalgebra`'s matrix exponential unwraps the LU solve of its Padé denominator, and a fuzzed
+/// zero-order hold made that solve fail: a panic (`tests/data/fuzz/discrete/zoh_exp_pade_panic`:
+/// `A` 3x3 with entries up to 8, `B` with entries `-1.35e28` beside a subnormal `4.2e-312`,
+/// `Q = R = 0`, `h = 0.125`). `linalg::expm` reports failure as `None`; here it succeeds, and the
+/// samples satisfy the closed-form identity `A B_d = (A_d - I) B`.
+#[test]
+fn zero_order_hold_with_a_huge_b_does_not_panic() {
+    use advobs::model::zero_order_hold;
+    let col = |d: &[f64]| Mat::from_column_slice(3, 3, d);
+    let a = col(&[
+        1.678466796874954e-5,
+        0.0,
+        -8.0,
+        0.2,
+        -8.0,
+        0.9,
+        0.0,
+        -8.0,
+        0.1,
+    ]);
+    let big = -1.3476555094338099e28;
+    let b = col(&[
+        big,
+        big,
+        4.196725165877e-312,
+        big,
+        big,
+        -8.0,
+        big,
+        big,
+        -8.0,
+    ]);
+    let k = col(&[
+        -8.0,
+        1.9195608474074095e-307,
+        -8.0,
+        -4.875,
+        -8.0,
+        -8.0,
+        -8.0,
+        -8.0,
+        0.0,
+    ]);
+    let zero = Mat::zeros(3, 3);
+    for nw in [zero.clone(), k.transpose() * 0.125] {
+        let z = zero_order_hold(&a, &b, &zero, &zero, &nw, 0.125).expect("a finite sample");
+        let lhs = &a * &z.b;
+        let rhs = (&z.a - Mat::identity(3, 3)) * &b;
+        assert!(
+            (&lhs - &rhs).norm() <= 1e-12 * rhs.norm(),
+            "A B_d = (A_d - I) B"
+        );
+        assert!((&z.a - advobs::linalg::expm(&(&a * 0.125)).unwrap()).norm() <= 1e-12);
+    }
+}
+
 /// A harness false positive of the `solvers` target (`dual_stiff_closed_loop_excess`), kept so
 /// the gate that fixed it stays: `A = [[0, 1], [-1, 0]]`, `B = [[1, 0], [3.2e-319, 4.2e-314]]`,
 /// `C = [-8, -8]`, `Q = 7.48e20 I`, `R = V = I / 2`, `lambda = 0.5`. The design converges with

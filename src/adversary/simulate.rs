@@ -327,8 +327,8 @@ pub fn simulate_with_noise(
         }
     }
 
-    // nalgebra's matrix exponential never returns (or panics) once ||M|| exceeds ~1e37 (its
-    // scaling-and-squaring count overflows); steps that large are meaningless anyway.
+    // Steps with ||M|| dt beyond MAX_STEP_NORM are meaningless (and beyond the exponential's
+    // scaling range): refused before the exponentials.
     let too_large = |m: &Mat| !(m.norm() * h <= MAX_STEP_NORM);
     if too_large(&m_cl) || too_large(&m_obs) || too_large(&lc) || too_large(l) {
         return Err(SimulationError::InvalidSetting {
@@ -346,7 +346,10 @@ pub fn simulate_with_noise(
     aug.view_mut((n, nz), (n, p)).copy_from(&(l * h));
     aug.view_mut((nz, nz + p), (p, p))
         .copy_from(&Mat::identity(p, p));
-    let e = aug.exp();
+    let e = crate::linalg::expm(&aug).ok_or(SimulationError::InvalidSetting {
+        what: "dt (the matrix exponential of the closed loop and observer over one step failed)",
+        value: h,
+    })?;
     let phi = e.view((0, 0), (nz, nz)).into_owned();
     let e12 = e.view((0, nz), (nz, p)).into_owned();
     let gamma1 = e.view((0, nz + p), (nz, p)).into_owned();
@@ -366,7 +369,10 @@ pub fn simulate_with_noise(
         .copy_from(&(-m_cl.transpose() * h));
     caug.view_mut((0, n), (n, n)).copy_from(&(&qbar * h));
     caug.view_mut((n, n), (n, n)).copy_from(&(&m_cl * h));
-    let ce = caug.exp();
+    let ce = crate::linalg::expm(&caug).ok_or(SimulationError::InvalidSetting {
+        what: "dt (the matrix exponential of the cost's Van Loan matrix over one step failed)",
+        value: h,
+    })?;
     let w_h =
         crate::linalg::symmetrize(&(ce.view((n, n), (n, n)).transpose() * ce.view((0, n), (n, n))));
 

@@ -1,7 +1,8 @@
 //! Dense linear algebra for the paper's matrix equations.
 //!
-//! `nalgebra` is the core matrix type ([`crate::Mat`]); it has a real Schur decomposition, the
-//! matrix exponential and symmetric eigendecomposition, which `faer` 0.24 keeps private or lacks.
+//! `nalgebra` is the core matrix type ([`crate::Mat`]); it has a real Schur decomposition and
+//! symmetric eigendecomposition, which `faer` 0.24 keeps private or lacks (its matrix exponential
+//! panics when its Padé solve fails, so [`expm`] is written here).
 //! `faer` (zero-copy views, [`dense::as_faer`]) is the kernel for the large dense work: blocked
 //! parallel products and LU/Bunch–Kaufman inverses ([`dense::inverse`], [`dense::matmul`]), singular
 //! values of large matrices, and the Newton iterations of the sign-function solvers.
@@ -14,6 +15,7 @@ pub mod care_cross;
 pub mod dare;
 pub mod dense;
 pub mod eig;
+pub mod expm;
 pub mod lyapunov;
 pub mod pbh;
 pub mod psd;
@@ -27,6 +29,7 @@ pub use care_cross::care_cross;
 pub use dare::{Dare, DareSettings, dare, dare_cross, dare_with};
 pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows};
 pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
+pub use expm::expm;
 pub use lyapunov::{Lyapunov, LyapunovSolver, lyap, lyap_adjoint};
 pub use psd::{min_sym_eigenvalue, sym_sqrt};
 pub use riccati::{Care, CareSettings, care, care_warm, care_with};

@@ -19,9 +19,9 @@
 //!   a continuous observer with poles `s`), so the adversary of the sampled problem is the
 //!   continuous one's counterpart; `x0`, `t_end` and `seed` are kept as they are.
 //!
-//! The matrix exponential is `nalgebra`'s scaling-and-squaring Padé approximant (accurate to
-//! rounding for the moderate `||F|| h` of a sampling step; it does not return for
-//! `||F|| h > ~1e37`, which is refused beforehand).
+//! The matrix exponential is [`crate::linalg::expm`] (scaling and squaring with a Padé
+//! approximant, accurate to rounding for the moderate `||F|| h` of a sampling step; a step with
+//! `||F|| h > 1e30` is refused beforehand, and a failed exponential is `None`).
 
 use super::{ModelError, Problem, SimulationDefaults, TimeDomain};
 use crate::Mat;
@@ -79,12 +79,12 @@ pub fn zero_order_hold(
     if !(f.norm() * h <= MAX_EXPONENT_NORM && g.norm() * h <= MAX_EXPONENT_NORM) {
         return None;
     }
-    let ef = (&f * h).exp();
+    let ef = crate::linalg::expm(&(&f * h))?;
     let mut vl = Mat::zeros(2 * d, 2 * d);
     vl.view_mut((0, 0), (d, d)).copy_from(&(-f.transpose() * h));
     vl.view_mut((0, d), (d, d)).copy_from(&(&g * h));
     vl.view_mut((d, d), (d, d)).copy_from(&(&f * h));
-    let e = vl.exp();
+    let e = crate::linalg::expm(&vl)?;
     let gd =
         crate::linalg::symmetrize(&(e.view((d, d), (d, d)).transpose() * e.view((0, d), (d, d))));
     let out = ZeroOrderHold {
