@@ -277,27 +277,71 @@ pub fn evaluate_with(
     c: &Mat,
 ) -> Result<GainMetrics, AnalysisError> {
     type Solve = Box<dyn Fn(&Mat) -> Result<(Mat, f64), LinalgError>>;
-    let (m, r_lemma, stability, solve): (Mat, Mat, (f64, Option<f64>), Solve) =
-        if problem.is_discrete() {
-            let (m, rho) = schur_stabilizing_closed_loop(&problem.a, &problem.b, k)?;
-            let solver = linalg::SteinSolver::adjoint(&m)?;
-            let stability = (linalg::max_real_eigenvalue(&m), Some(rho));
-            let r_hat = discrete_r_hat(problem, &lqr.p);
-            let solve = Box::new(move |q: &Mat| solver.solve(q).map(|s| (s.x, s.residual)));
-            (m, r_hat, stability, solve)
-        } else {
-            let (m, max_real) = stabilizing_closed_loop(&problem.a, &problem.b, k)?;
-            let solver = linalg::LyapunovSolver::adjoint(&m)?;
-            let solve = Box::new(move |q: &Mat| solver.solve(q).map(|s| (s.x, s.residual)));
-            (m, problem.r.clone(), (max_real, None), solve)
-        };
+    let m = checked_closed_loop(&problem.a, &problem.b, k)?;
+    // The eigenvalues (stability check and evidence) come from the solver's own Schur form
+    // where it has one: at n = 1000 a second and third eigenvalue decomposition cost more than
+    // the Lyapunov solves.
+    let (r_lemma, stability, solve): (Mat, Stability, Solve) = if problem.is_discrete() {
+        let solver = linalg::SteinSolver::adjoint(&m);
+        let ev = solver.as_ref().ok().and_then(|s| s.schur_eigenvalues());
+        let stability = Stability::of(&m, ev);
+        let rho = stability.spectral_radius();
+        if !(rho < 1.0) {
+            let spectral_radius = rho;
+            return Err(LinalgError::NotSchurStable { spectral_radius }.into());
+        }
+        let solver = solver?;
+        let r_hat = discrete_r_hat(problem, &lqr.p);
+        let solve = Box::new(move |q: &Mat| solver.solve(q).map(|s| (s.x, s.residual)));
+        (r_hat, stability, solve)
+    } else {
+        let solver = linalg::LyapunovSolver::adjoint(&m);
+        let ev = solver.as_ref().ok().and_then(|s| s.schur_eigenvalues());
+        let stability = Stability::of(&m, ev);
+        let max_real = stability.max_real();
+        if !(max_real < 0.0) {
+            return Err(AnalysisError::NotHurwitz { max_real });
+        }
+        let solver = solver?;
+        let solve = Box::new(move |q: &Mat| solver.solve(q).map(|s| (s.x, s.residual)));
+        (problem.r.clone(), stability, solve)
+    };
     assemble(problem, lqr, k, epsilon, c, m, &r_lemma, stability, solve)
+}
+
+/// The closed loop's eigenvalues, sorted as [`linalg::closed_loop_eigenvalues`] sorts them
+/// (`None`: they could not be computed).
+struct Stability(Option<Vec<(f64, f64)>>);
+
+impl Stability {
+    /// From a solver's Schur form when it has one, else by [`linalg::closed_loop_eigenvalues`].
+    fn of(m: &Mat, schur: Option<Vec<(f64, f64)>>) -> Self {
+        let ev = schur.map(|mut ev| {
+            ev.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+            ev
+        });
+        Self(ev.or_else(|| linalg::closed_loop_eigenvalues(m)))
+    }
+
+    /// Largest real part (`+inf` when unknown), as [`linalg::max_real_eigenvalue`].
+    fn max_real(&self) -> f64 {
+        self.0.as_ref().map_or(f64::INFINITY, |ev| {
+            ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
+        })
+    }
+
+    /// Largest modulus (`+inf` when unknown), as [`spectral_radius`].
+    fn spectral_radius(&self) -> f64 {
+        self.0.as_ref().map_or(f64::INFINITY, |ev| {
+            ev.iter().map(|&(re, im)| re.hypot(im)).fold(0.0, f64::max)
+        })
+    }
 }
 
 /// The metrics of both time domains from one factorised solver of the closed loop `m`'s
 /// (Lyapunov or Stein) equation: `solve(Q)` returns `(X, residual)` for the right side `Q`;
 /// `r_lemma` is Lemma 1's input weight (`R`, or `R + B'P*B` in discrete time) and `stability`
-/// the largest real part of an eigenvalue of `m` and, in discrete time, its spectral radius.
+/// the closed loop's eigenvalues.
 #[allow(clippy::too_many_arguments)]
 fn assemble(
     problem: &Problem,
@@ -307,7 +351,7 @@ fn assemble(
     c: &Mat,
     m: Mat,
     r_lemma: &Mat,
-    stability: (f64, Option<f64>),
+    stability: Stability,
     solve: impl Fn(&Mat) -> Result<(Mat, f64), LinalgError>,
 ) -> Result<GainMetrics, AnalysisError> {
     let (p, p_res) = solve(&stage_weight(
@@ -341,12 +385,13 @@ fn assemble(
     }
     let n = problem.n();
     let eye = Mat::identity(n, n);
-    let (max_real, spectral_radius) = stability;
+    let max_real = stability.max_real();
+    let spectral_radius = problem.is_discrete().then(|| stability.spectral_radius());
     Ok(GainMetrics {
         time_domain: problem.time_domain,
         dt: problem.time_domain.dt(),
         k: k.clone(),
-        closed_loop_eigenvalues: linalg::closed_loop_eigenvalues(&m).unwrap_or_default(),
+        closed_loop_eigenvalues: stability.0.unwrap_or_default(),
         closed_loop: m,
         lq_excess: (&pt * v).trace(),
         lq_cost: (&p * v).trace(),

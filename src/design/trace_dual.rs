@@ -52,6 +52,7 @@ use crate::linalg::dense::matmul;
 use crate::linalg::{self, LinalgError, LyapunovSolver};
 use crate::lqr::Lqr;
 use crate::model::Problem;
+use std::sync::Arc;
 
 /// Settings of the dual search.
 #[derive(Debug, Clone)]
@@ -140,8 +141,14 @@ fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
         None => linalg::care(a, b, &qn, r)?,
     };
     let k = -sol.gain;
-    let m = a + matmul(b, &k);
-    let (fwd, adj) = LyapunovSolver::pair(&m)?;
+    // The CARE's own factorisation of the closed loop where it kept one (large n).
+    let (fwd, adj) = match sol.closed_loop {
+        Some(cl) => (cl.forward, cl.adjoint),
+        None => {
+            let (fwd, adj) = LyapunovSolver::pair(&(a + matmul(b, &k)))?;
+            (Arc::new(fwd), Arc::new(adj))
+        }
+    };
     // S: M S + S M' + V = 0 (the excess); W: M'W + WM + C'C = 0 (its derivative).
     let sg = fwd.solve(&problem.v)?.x;
     let w = adj.solve(&d.ctc)?.x;

@@ -18,7 +18,7 @@ use crate::Mat;
 /// `theta_m` of Al-Mohy & Higham 2009, Table 3.1 (backward error below `2^-53`).
 const THETA: [(usize, f64); 5] = [
     (3, 1.495_585_217_958_292e-2),
-    (5, 2.539_398_330_063_230e-1),
+    (5, 2.539_398_330_063_23e-1),
     (7, 9.504_178_996_162_932e-1),
     (9, 2.097_847_961_257_068e0),
     (13, 4.25),
@@ -254,7 +254,9 @@ pub(crate) fn balance(a: &Mat) -> (Mat, Vec<f64>) {
         .map(|(c, r)| c.max(*r))
         .fold(0.0, f64::max);
     let t = if reference > 0.0 { reference } else { 1.0 };
-    for (i, &(c, r)) in norms.iter().enumerate() {
+    for i in 0..n {
+        // Current norms: an earlier index's scaling changed this row and column.
+        let (c, r) = off_norms(&b, i);
         if r == 0.0 && c > 0.0 {
             scale_index(&mut b, &mut d, i, pow2(t / c));
         } else if c == 0.0 && r > 0.0 {
@@ -360,5 +362,21 @@ mod tests {
         assert!((e.view((0, 0), (2, 2)) - &et).norm() <= 1e-15);
         assert!((e.view((0, 2), (2, 1)) - &want).norm() <= 1e-14 * want.norm());
         assert_eq!(e[(2, 2)], 1.0);
+    }
+
+    /// A tiny off-diagonal entry (`[[a, b], [0, 0]]`, `a = -8e-6`, `b = -9.8e-88`, the fuzzed
+    /// zero-order hold `discrete/zoh_balance_stale_norms`) is levelled without overshooting:
+    /// the (1, 2) entry is the closed form `b (e^a - 1) / a` to rounding.
+    #[test]
+    fn tiny_off_diagonal_entry_closed_form() {
+        let (a, b) = (-8e-6f64, -9.783592741853236e-88);
+        let e = expm(&Mat::from_row_slice(2, 2, &[a, b, 0.0, 0.0])).unwrap();
+        let want = b * (a.exp_m1() / a);
+        assert!(
+            (e[(0, 1)] - want).abs() <= 4.0 * f64::EPSILON * want.abs(),
+            "{e}"
+        );
+        assert!((e[(0, 0)] - a.exp()).abs() <= 2.0 * f64::EPSILON);
+        assert_eq!(e[(1, 1)], 1.0);
     }
 }

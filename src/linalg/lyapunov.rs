@@ -273,6 +273,17 @@ impl LyapunovSolver {
             .map_err(Clone::clone)
     }
 
+    /// The eigenvalues of `A` read off the real Schur form when this solver has computed one
+    /// (unsorted; the same for [`LyapunovSolver::adjoint`]), so that a caller needs no second
+    /// eigenvalue decomposition; `None` for the sign-function iterates or non-finite values.
+    pub fn schur_eigenvalues(&self) -> Option<Vec<(f64, f64)>> {
+        let schur = self.schur.get()?.as_ref().ok()?;
+        let ev = block_eigenvalues(&schur.t);
+        ev.iter()
+            .all(|e| e.0.is_finite() && e.1.is_finite())
+            .then_some(ev)
+    }
+
     /// Solve the factorised equation for the right-hand side `Q`.
     pub fn solve(&self, q: &Mat) -> Result<Lyapunov, LinalgError> {
         let n = self.dim();

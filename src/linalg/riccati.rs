@@ -38,6 +38,7 @@ use super::riccati_shared::RiccatiRefinement;
 use super::{LinalgError, check_finite, check_square, symmetrize};
 use crate::Mat;
 use faer::linalg::solvers::SolveLstsqCore;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Relative asymmetry `||M - M'||_F / ||M||_F` above which `Q` or `R` is rejected.
@@ -66,6 +67,47 @@ pub struct Care {
     pub scaling: f64,
     /// Wall-clock seconds spent.
     pub seconds: f64,
+    /// The closed loop `A - B gain` factorised for its Lyapunov equations, kept from the
+    /// stability check from `n =` [`super::lyapunov::SIGN_MAX_N`] on (where that check reads the
+    /// eigenvalues off the Schur form of [`LyapunovSolver::pair`]); `None` below.
+    pub closed_loop: Option<FactorisedClosedLoop>,
+}
+
+/// The closed loop `M = A - B gain` of a CARE solution with its Lyapunov solvers (one real Schur
+/// form for both, [`LyapunovSolver::pair`]), so that a caller solving Lyapunov equations on the
+/// same closed loop (the dual search: `S` and `W` at every multiplier) does not factorise it a
+/// second time.
+#[derive(Debug, Clone)]
+pub struct FactorisedClosedLoop {
+    /// `M = A - B gain`.
+    pub m: Mat,
+    /// Solver of `M X + X M' + Q = 0`.
+    pub forward: Arc<LyapunovSolver>,
+    /// Solver of `M'X + XM + Q = 0`.
+    pub adjoint: Arc<LyapunovSolver>,
+}
+
+/// The largest real part of the eigenvalues of the closed loop `m`, and from
+/// [`super::lyapunov::SIGN_MAX_N`] on its factorisation: there the Schur form of
+/// [`LyapunovSolver::pair`] costs about what an eigenvalue decomposition does, and its
+/// eigenvalues are read off it.
+fn closed_loop_stability(m: Mat) -> (f64, Option<FactorisedClosedLoop>) {
+    if m.nrows() >= super::lyapunov::SIGN_MAX_N
+        && let Ok((forward, adjoint)) = LyapunovSolver::pair(&m)
+        && let Some(ev) = forward.schur_eigenvalues()
+    {
+        let max_real = ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max);
+        let (forward, adjoint) = (Arc::new(forward), Arc::new(adjoint));
+        return (
+            max_real,
+            Some(FactorisedClosedLoop {
+                m,
+                forward,
+                adjoint,
+            }),
+        );
+    }
+    (super::max_real_eigenvalue(&m), None)
 }
 
 /// Settings of the CARE solver.
@@ -210,6 +252,7 @@ pub fn care_with(
             newton_steps: 0,
             scaling: 1.0,
             seconds: 0.0,
+            closed_loop: None,
         });
     }
     let (gn, qn) = (g.norm(), q.norm());
@@ -291,7 +334,7 @@ fn finish(
         });
     }
     let (_, residual) = residual_parts(a, f, q, &x);
-    let max_real = super::max_real_eigenvalue(&closed_loop(a, f, &x));
+    let (max_real, factorised) = closed_loop_stability(closed_loop(a, f, &x));
     if max_real.is_nan() || max_real >= 0.0 {
         return Err(LinalgError::NoStabilizingSolution {
             reason: format!(
@@ -315,6 +358,7 @@ fn finish(
         newton_steps,
         scaling,
         seconds: start.elapsed().as_secs_f64(),
+        closed_loop: factorised,
     })
 }
 

@@ -145,6 +145,15 @@ impl SteinSolver {
         self.spectral_radius() < 1.0
     }
 
+    /// The eigenvalues of `M` read off the Schur form (unsorted; the same for
+    /// [`SteinSolver::adjoint`]); `None` when one is not finite.
+    pub fn schur_eigenvalues(&self) -> Option<Vec<(f64, f64)>> {
+        let ev = block_eigenvalues(&self.t);
+        ev.iter()
+            .all(|e| e.0.is_finite() && e.1.is_finite())
+            .then_some(ev)
+    }
+
     /// Solve the factorised equation for the right-hand side `Q`.
     pub fn solve(&self, q: &Mat) -> Result<Stein, LinalgError> {
         let n = self.dim();
