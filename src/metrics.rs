@@ -314,8 +314,10 @@ pub fn evaluate_with(
 struct Stability(Option<Vec<(f64, f64)>>);
 
 impl Stability {
-    /// From a solver's Schur form when it has one, else by [`linalg::closed_loop_eigenvalues`].
+    /// From a solver's Schur form when it has one and `m`'s entries are moderate
+    /// ([`linalg::eig::moderate_entries`]), else by [`linalg::closed_loop_eigenvalues`].
     fn of(m: &Mat, schur: Option<Vec<(f64, f64)>>) -> Self {
+        let schur = schur.filter(|_| linalg::eig::moderate_entries(m));
         let ev = schur.map(|mut ev| {
             ev.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
             ev

@@ -80,11 +80,7 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     // Entries far from 1 in magnitude overflow (or underflow) inside the QR iteration: solve for
     // m / s, whose eigenvalues are those of m divided by s.
     let amax = m.amax();
-    let s = if amax > 1e150 || (amax > 0.0 && amax < 1e-150) {
-        amax
-    } else {
-        1.0
-    };
+    let s = if moderate_entries(m) { 1.0 } else { amax };
     let scaled;
     let m = if s == 1.0 {
         m
@@ -107,6 +103,15 @@ pub fn closed_loop_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     }
     out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
     Some(out)
+}
+
+/// `true` when the largest entry of `m` is within `1e+-150` of 1 (or `m` is zero): the range
+/// where a QR iteration on `m` itself neither overflows nor underflows, so eigenvalues read off
+/// any real Schur form of `m` are as good as [`closed_loop_eigenvalues`]' (which rescales
+/// outside it).
+pub fn moderate_entries(m: &Mat) -> bool {
+    let amax = m.amax();
+    amax == 0.0 || (1e-150..=1e150).contains(&amax)
 }
 
 /// Eigenvalues by nalgebra's real Schur decomposition, capped at `100 n + 1000` QR steps, tried

@@ -93,6 +93,7 @@ pub struct FactorisedClosedLoop {
 /// eigenvalues are read off it.
 fn closed_loop_stability(m: Mat) -> (f64, Option<FactorisedClosedLoop>) {
     if m.nrows() >= super::lyapunov::SIGN_MAX_N
+        && super::eig::moderate_entries(&m)
         && let Ok((forward, adjoint)) = LyapunovSolver::pair(&m)
         && let Some(ev) = forward.schur_eigenvalues()
     {
