@@ -308,7 +308,7 @@ mod tests {
         let s = Mat::from_row_slice(3, 3, &[1.0, 2.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0, 3.0]);
         let s_inv = s.clone().try_inverse().unwrap();
         for scale in [1e-4, 1e-2, 0.3, 1.0, 3.0, 20.0, 200.0] {
-            let l = [-1.0 * scale, 0.5 * scale, -2.0 * scale];
+            let l = [-scale, 0.5 * scale, -2.0 * scale];
             let d = Mat::from_diagonal(&crate::Vector::from_row_slice(&l));
             let a = &s * d * &s_inv;
             let ed =
