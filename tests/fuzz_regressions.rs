@@ -490,6 +490,59 @@ fn zero_order_hold_with_a_huge_b_does_not_panic() {
     }
 }
 
+/// The DARE's scaled residual read nalgebra's Frobenius norms, which square the entries: for a
+/// solution ~1e-189 of the scaled problem every norm underflowed to 0, and a scale of 0 was
+/// reported as residual 0 for an `X` off by 2.4e-4 (`tests/data/fuzz/discrete/
+/// dare_residual_norm_underflow`: `A = -0.125`, `B = [1.3e-314, -8]`, `Q = 0`,
+/// `R = 1.9e96 I`, `S = [64, 64]`). Closed form (`B'XB` and `A'XB` are below rounding against
+/// `R` and `S`): `X = -S R^-1 S' / (1 - A^2)`. The solution is now that, or an error.
+#[test]
+fn dare_residual_does_not_underflow() {
+    let a = mat(&[&[-0.125]]);
+    let b = mat(&[&[1.2712547296e-314, -8.0]]);
+    let q = mat(&[&[0.0]]);
+    let r = Mat::identity(2, 2) * 1.922388332319045e96;
+    let s = mat(&[&[64.0, 64.0]]);
+    let want = -(2.0 * 64.0 * 64.0 / 1.922388332319045e96) / (1.0 - 0.125 * 0.125);
+    if let Ok(d) = advobs::linalg::dare_cross(&a, &b, &q, &r, &s) {
+        assert!(
+            (d.x[(0, 0)] - want).abs() <= 1e-12 * want.abs(),
+            "X = {}",
+            d.x
+        );
+        let recomputed = advobs::linalg::dare::dare_residual(&a, &b, &q, &r, Some(&s), &d.x);
+        assert!(
+            recomputed <= 1e-12 && d.residual <= 1e-12,
+            "{recomputed:e} {:e}",
+            d.residual
+        );
+    }
+}
+
+/// nalgebra's real Schur form of the closed loop `[[-8, -17], [-1.2e-159, -8]]` of a fuzzed
+/// single-input placement (`tests/data/fuzz/solvers/nalgebra_schur_trace`: `A = [[-8, -8],
+/// [-2.4e-159, 1]]`, `B = [1; 1]`, both poles at -8) is not a similarity: `-8.0000041` twice on
+/// its diagonal against the trace -16. `place` reported those as its achieved poles. Eigenvalues
+/// that do not sum to the trace are now refused and the next method is tried; the achieved poles
+/// are the true `-8 +- 1.4e-79`.
+#[test]
+fn placement_reports_poles_that_sum_to_the_trace() {
+    let a = Mat::from_column_slice(
+        2,
+        2,
+        &[-8.0, -2.416694499695712e-159, -8.0, 1.0000000000000002],
+    );
+    let b = mat(&[&[1.0000000000000002], &[1.0000000000000002]]);
+    let p = advobs::adversary::place::place(&a, &b, &[(-8.0, 0.0), (-8.0, 0.0)]).expect("place");
+    for pole in &p.achieved_poles {
+        assert!(
+            (pole.0 + 8.0).abs() <= 1e-9 && pole.1.abs() <= 1e-9,
+            "{:?}",
+            p.achieved_poles
+        );
+    }
+}
+
 /// A harness false positive of the `solvers` target (`dual_stiff_closed_loop_excess`), kept so
 /// the gate that fixed it stays: `A = [[0, 1], [-1, 0]]`, `B = [[1, 0], [3.2e-319, 4.2e-314]]`,
 /// `C = [-8, -8]`, `Q = 7.48e20 I`, `R = V = I / 2`, `lambda = 0.5`. The design converges with

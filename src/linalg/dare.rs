@@ -431,11 +431,15 @@ fn evaluate(a: &Mat, b: &Mat, q: &Mat, r: &Mat, s: &Mat, x: &Mat) -> Option<Eval
     }
     let fk = symmetrize(&matmul(&f.transpose(), &k));
     let res = symmetrize(&(&axa - x - &fk + q));
-    let scale = axa.norm() + x.norm() + fk.norm() + q.norm();
+    // Frobenius norms safe from underflow: nalgebra's squares entries below 1e-154 to 0, and
+    // a scale of 0 read as "residual 0" for a solution ~1e-189 that was off by 2e-4
+    // (`discrete/dare_residual_norm_underflow`).
+    let fro = super::dense::frobenius_norm;
+    let scale = fro(&axa) + fro(x) + fro(&fk) + fro(q);
     let residual = if scale == 0.0 {
-        0.0
+        fro(&res)
     } else {
-        res.norm() / scale
+        fro(&res) / scale
     };
     let m = a - matmul(b, &k);
     Some(Evaluated {

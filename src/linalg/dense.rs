@@ -47,6 +47,23 @@ pub fn spectral_norm(m: &Mat) -> f64 {
     }
 }
 
+/// Frobenius norm without underflow or overflow: `s ||m / s||_F` with `s = max |m_ij|`
+/// (`nalgebra`'s `norm()` squares the entries, so entries below ~1e-154 count as 0 and entries
+/// above ~1e154 overflow). NaN for a NaN entry, `+inf` for an infinite one.
+pub fn frobenius_norm(m: &Mat) -> f64 {
+    let s = m.iter().fold(0.0f64, |acc, v| {
+        if v.is_nan() {
+            f64::NAN
+        } else {
+            acc.max(v.abs())
+        }
+    });
+    if s == 0.0 || !s.is_finite() {
+        return s;
+    }
+    s * (m / s).norm()
+}
+
 /// `||a - b||_F / max(||b||_F, tiny)`.
 pub fn rel_diff(a: &Mat, b: &Mat) -> f64 {
     (a - b).norm() / b.norm().max(f64::MIN_POSITIVE)
@@ -179,4 +196,25 @@ pub fn lu_inverse(m: faer::MatRef<'_, f64>) -> Option<(faer::Mat<f64>, f64)> {
     inverse::inverse(out.as_mut(), lu.as_ref(), lu.as_ref(), perm, par, stack);
     let finite = (0..n).all(|j| out.col_as_slice(j).iter().all(|v| v.is_finite()));
     finite.then_some((out, logdet))
+}
+
+#[cfg(test)]
+mod frobenius_tests {
+    use super::*;
+
+    /// The safe norm agrees with the closed form where nalgebra's underflows or overflows.
+    #[test]
+    fn frobenius_norm_without_underflow() {
+        for scale in [1e-200, 1e-160, 1.0, 1e160, 1e200] {
+            let m = Mat::from_row_slice(2, 2, &[3.0, 0.0, 0.0, -4.0]) * scale;
+            let want = 5.0 * scale;
+            assert!((frobenius_norm(&m) - want).abs() <= 4.0 * f64::EPSILON * want);
+        }
+        assert_eq!(frobenius_norm(&Mat::zeros(2, 2)), 0.0);
+        assert!(frobenius_norm(&Mat::from_element(1, 1, f64::NAN)).is_nan());
+        assert_eq!(
+            frobenius_norm(&Mat::from_element(1, 1, f64::INFINITY)),
+            f64::INFINITY
+        );
+    }
 }

@@ -114,6 +114,18 @@ pub fn moderate_entries(m: &Mat) -> bool {
     amax == 0.0 || (1e-150..=1e150).contains(&amax)
 }
 
+/// `true` when the eigenvalues `ev` of `m` sum to its trace up to a backward-stable
+/// decomposition's rounding (`1e3 n eps ||m||_F`, and the imaginary parts to zero).
+///
+/// A real Schur form is an orthogonal similarity, so it keeps the trace to rounding; nalgebra's
+/// does not always (`solvers/nalgebra_schur_trace`: `[[-8, -17], [-1.2e-159, -8]]` came back as
+/// `-8.0000041` twice, off the trace by 8e-6), and such a result is refused.
+pub(crate) fn consistent_with_trace(m: &Mat, ev: &[(f64, f64)]) -> bool {
+    let (re, im) = ev.iter().fold((0.0, 0.0), |(r, i), e| (r + e.0, i + e.1));
+    let tol = 1e3 * m.nrows().max(1) as f64 * f64::EPSILON * m.norm();
+    ev.len() == m.nrows() && (re - m.trace()).abs() <= tol && im.abs() <= tol
+}
+
 /// Eigenvalues by nalgebra's real Schur decomposition, capped at `100 n + 1000` QR steps, tried
 /// on `m`, `m'`, `H1 m H1` and `H2 m H2` (`H1`, `H2` Householder reflections: orthogonally
 /// similar, so the same spectrum) with the deflation threshold `eps`, then `16 eps` and
@@ -143,7 +155,9 @@ fn nalgebra_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
                 .iter()
                 .map(|z: &Complex<f64>| (z.re, z.im))
                 .collect();
-            if out.iter().all(|z| z.0.is_finite() && z.1.is_finite()) {
+            if out.iter().all(|z| z.0.is_finite() && z.1.is_finite())
+                && consistent_with_trace(m, &out)
+            {
                 return Some(out);
             }
         }
@@ -188,4 +202,24 @@ fn faer_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     .ok()?;
     let (re, im) = (re.column_vector(), im.column_vector());
     Some((0..n).map(|i| (re[i], im[i])).collect())
+}
+
+#[cfg(test)]
+mod trace_tests {
+    use super::*;
+
+    /// nalgebra's real Schur form of `[[-8, -17], [-1.2e-159, -8]]` (a closed loop of the fuzzed
+    /// placement `solvers/nalgebra_schur_trace`) has `-8.0000041` twice on its diagonal, which is
+    /// not a similarity (trace `-16`); the eigenvalues are `-8 +- 1.4e-79` (closed form), and
+    /// the result must sum to the trace.
+    #[test]
+    fn eigenvalues_keep_the_trace() {
+        let m = Mat::from_row_slice(2, 2, &[-8.0, -17.0, -1.2083472498478558e-159, -8.0]);
+        let ev = closed_loop_eigenvalues(&m).unwrap();
+        for e in &ev {
+            assert!((e.0 + 8.0).abs() <= 1e-12 && e.1.abs() <= 1e-12, "{ev:?}");
+        }
+        assert!(consistent_with_trace(&m, &ev));
+        assert!(!consistent_with_trace(&m, &[(-8.000004133261877, 0.0); 2]));
+    }
 }

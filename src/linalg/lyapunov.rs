@@ -279,9 +279,9 @@ impl LyapunovSolver {
     pub fn schur_eigenvalues(&self) -> Option<Vec<(f64, f64)>> {
         let schur = self.schur.get()?.as_ref().ok()?;
         let ev = block_eigenvalues(&schur.t);
-        ev.iter()
-            .all(|e| e.0.is_finite() && e.1.is_finite())
-            .then_some(ev)
+        (ev.iter().all(|e| e.0.is_finite() && e.1.is_finite())
+            && super::eig::consistent_with_trace(&self.a, &ev))
+        .then_some(ev)
     }
 
     /// Solve the factorised equation for the right-hand side `Q`.

@@ -149,9 +149,9 @@ impl SteinSolver {
     /// [`SteinSolver::adjoint`]); `None` when one is not finite.
     pub fn schur_eigenvalues(&self) -> Option<Vec<(f64, f64)>> {
         let ev = block_eigenvalues(&self.t);
-        ev.iter()
-            .all(|e| e.0.is_finite() && e.1.is_finite())
-            .then_some(ev)
+        (ev.iter().all(|e| e.0.is_finite() && e.1.is_finite())
+            && super::eig::consistent_with_trace(&self.m, &ev))
+        .then_some(ev)
     }
 
     /// Solve the factorised equation for the right-hand side `Q`.
