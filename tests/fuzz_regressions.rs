@@ -890,3 +890,30 @@ fn dare_cross_with_singular_r_plus_bxb_is_an_error() {
         Err(e) => assert!(e.to_string().contains("R + B'XB is singular"), "{e}"),
     }
 }
+
+/// A harness false positive of the `discrete` target (`tests/data/fuzz/discrete/
+/// psd_check_cross_norm_underflow`: `A = -0.125`, `B = -0.5`, `Q = 3.2e-319`, `R = 3.2e-319`,
+/// `h = 1e-3`, cross weight `N = 4.8e-302`): the harness took `||N||_F = 0` (the norm squares
+/// the entries) for `N = 0` and asserted `R_d >= 0` for a weight that is indefinite; the sample
+/// `R_d = -2.4e-308` is right. Without the cross weight the samples of these subnormal weights
+/// are PSD and of the size `R h`, to the subnormal range's resolution.
+#[test]
+fn zero_order_hold_of_subnormal_weights_stays_psd() {
+    use advobs::model::zero_order_hold;
+    let z = zero_order_hold(
+        &mat(&[&[-0.125]]),
+        &mat(&[&[-0.5]]),
+        &mat(&[&[3.22526e-319]]),
+        &mat(&[&[3.22837e-319]]),
+        &mat(&[&[0.0]]),
+        1e-3,
+    )
+    .expect("a finite sample");
+    assert!(
+        z.r[(0, 0)] >= 0.0 && z.q[(0, 0)] >= 0.0,
+        "Q_d = {}, R_d = {}",
+        z.q,
+        z.r
+    );
+    assert!(z.r[(0, 0)] <= 1e-300, "R_d = {}", z.r);
+}

@@ -1464,7 +1464,11 @@ fn c2d_checks(x: &SolverInput) {
         let ev_r = linalg::sym_eigenvalues(&x.r);
         let psd = |ev: &[f64]| ev.last().is_some_and(|&l| l >= 0.0);
         let symmetric = bit_equal(&x.q, &x.q.transpose()) && bit_equal(&x.r, &x.r.transpose());
-        if nw.norm() == 0.0 && symmetric && psd(&ev_q) && psd(&ev_r) && gnorm.is_finite() {
+        // `nw.norm() == 0` is not "N = 0": the norm squares the entries, so `N = 4.8e-302` has
+        // norm 0 (`discrete/psd_check_cross_norm_underflow`: with `Q = R = 3.2e-319` that
+        // weight is indefinite and `R_d = -2.4e-308` is right).
+        let no_cross = nw.iter().all(|v| *v == 0.0);
+        if no_cross && symmetric && psd(&ev_q) && psd(&ev_r) && gnorm.is_finite() {
             for (v, what) in [(&z.q, "Q_d"), (&z.r, "R_d")] {
                 let min = linalg::sym_eigenvalues(v).last().copied().unwrap_or(0.0);
                 // The eigensolver's own rounding (relative to the matrix) and the subnormal
