@@ -327,9 +327,9 @@ impl Stability {
 
     /// Largest real part (`+inf` when unknown), as [`linalg::max_real_eigenvalue`].
     fn max_real(&self) -> f64 {
-        self.0.as_ref().map_or(f64::INFINITY, |ev| {
-            ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
-        })
+        self.0
+            .as_ref()
+            .map_or(f64::INFINITY, |ev| linalg::eig::max_real_part(ev))
     }
 
     /// Largest modulus (`+inf` when unknown), as [`spectral_radius`].

@@ -165,13 +165,15 @@ fn nalgebra_eigenvalues(m: &Mat) -> Option<Vec<(f64, f64)>> {
     None
 }
 
+/// Largest real part of a list of eigenvalues (`-inf` for none).
+pub(crate) fn max_real_part(ev: &[(f64, f64)]) -> f64 {
+    ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max)
+}
+
 /// Largest real part of the eigenvalues (the closed-loop stability margin is its negative).
 /// `+inf` when the eigenvalues cannot be computed.
 pub fn max_real_eigenvalue(m: &Mat) -> f64 {
-    match closed_loop_eigenvalues(m) {
-        Some(ev) => ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max),
-        None => f64::INFINITY,
-    }
+    closed_loop_eigenvalues(m).map_or(f64::INFINITY, |ev| max_real_part(&ev))
 }
 
 /// Eigenvalues by `faer` (Hessenberg reduction and multishift QR, no eigenvectors), with the

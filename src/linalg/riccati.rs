@@ -97,7 +97,7 @@ fn closed_loop_stability(m: Mat) -> (f64, Option<FactorisedClosedLoop>) {
         && let Ok((forward, adjoint)) = LyapunovSolver::pair(&m)
         && let Some(ev) = forward.schur_eigenvalues()
     {
-        let max_real = ev.iter().map(|e| e.0).fold(f64::NEG_INFINITY, f64::max);
+        let max_real = super::eig::max_real_part(&ev);
         let (forward, adjoint) = (Arc::new(forward), Arc::new(adjoint));
         return (
             max_real,
