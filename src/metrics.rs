@@ -8,6 +8,7 @@
 //! cross weight `N` enters the stage weight `Q_K = Q + NK + K'N' + K'RK` in both.
 
 use crate::Mat;
+use crate::linalg::dense::matmul;
 use crate::linalg::{self, LinalgError, Lyapunov};
 use crate::lqr::Lqr;
 use crate::model::{Problem, TimeDomain};
@@ -74,7 +75,8 @@ pub fn cost_rhs(k: &Mat, q: &Mat, r: &Mat) -> Mat {
 /// The stage weight `Q_K = Q + NK + K'N' + K'RK` of the cost `x'Qx + 2x'Nu + u'Ru` under
 /// `u = Kx` (`N = 0` when `None`): the right side of the cost equation in either time domain.
 pub fn stage_weight(k: &Mat, q: &Mat, r: &Mat, n: Option<&Mat>) -> Mat {
-    let mut stage = q + k.transpose() * r * k;
+    let kt = k.transpose();
+    let mut stage = q + matmul(&matmul(&kt, r), k);
     if let Some(n) = n {
         let nk = n * k;
         stage += &nk + nk.transpose();
@@ -106,15 +108,20 @@ pub fn regularized_gramian(m: &Mat, c: &Mat, epsilon: f64) -> Result<Lyapunov, L
 
 /// `tr(W^-1 V^-1)`, or `None` when `W` is numerically singular (the pair is unobservable).
 pub fn trace_inverse(w: &Mat, v: &Mat) -> Option<f64> {
-    let ev = linalg::sym_eigenvalues(w);
+    let wi = gramian_inverse(w, &linalg::sym_eigenvalues(w))?;
+    let vi = linalg::psd::spd_inverse(v)?;
+    Some(linalg::trace_product(&wi, &vi))
+}
+
+/// `W^-1` of a Gramian with eigenvalues `ev` (descending, [`linalg::sym_eigenvalues`]), or `None`
+/// when `W` is numerically singular (`lambda_min <= 1e-13 lambda_max`: the pair is unobservable).
+fn gramian_inverse(w: &Mat, ev: &[f64]) -> Option<Mat> {
     let max = ev.first().cloned().unwrap_or(0.0);
     let min = ev.last().cloned().unwrap_or(0.0);
     if !(max > 0.0) || min <= 1e-13 * max {
         return None;
     }
-    let wi = linalg::psd::spd_inverse(w)?;
-    let vi = linalg::psd::spd_inverse(v)?;
-    Some((wi * vi).trace())
+    linalg::psd::spd_inverse(w)
 }
 
 /// Everything the paper measures for one gain, with the evidence. The serialised field names
@@ -225,7 +232,7 @@ impl Evidence {
 /// `(A+BK)' P~ + P~ (A+BK) + K~' R K~ = 0`, whose solution is `P~ = P_K - P*`.
 pub fn lemma1_rhs(k: &Mat, k_star: &Mat, r: &Mat) -> Mat {
     let kt = k - k_star;
-    linalg::symmetrize(&(kt.transpose() * r * &kt))
+    linalg::symmetrize(&matmul(&matmul(&kt.transpose(), r), &kt))
 }
 
 /// `tr((P_K - P*) V)` for a gain `k` with Hurwitz closed loop `m = A + BK`, without cancellation:
@@ -262,6 +269,20 @@ pub fn evaluate(
     evaluate_with(problem, lqr, k, epsilon, &problem.c)
 }
 
+/// [`evaluate`] reusing a factorisation of the closed loop that a solver already holds (the CARE
+/// of the dual search keeps one, [`linalg::riccati::FactorisedClosedLoop`]): used only when its
+/// matrix is `A + BK` as [`closed_loop`] forms it, bit for bit, else the closed loop is
+/// factorised anew. Saves the Schur decomposition, the dominant cost at large `n`.
+pub fn evaluate_factorised(
+    problem: &Problem,
+    lqr: &Lqr,
+    k: &Mat,
+    epsilon: Option<f64>,
+    factorised: Option<&linalg::riccati::FactorisedClosedLoop>,
+) -> Result<GainMetrics, AnalysisError> {
+    evaluate_impl(problem, lqr, k, epsilon, &problem.c, factorised)
+}
+
 /// [`evaluate`] with another sensing matrix `c` (Proposition 3 certificates).
 ///
 /// Continuous time: one factorisation of `A + BK` for the Lyapunov equations of `P` (eq. (3)),
@@ -275,6 +296,17 @@ pub fn evaluate_with(
     k: &Mat,
     epsilon: Option<f64>,
     c: &Mat,
+) -> Result<GainMetrics, AnalysisError> {
+    evaluate_impl(problem, lqr, k, epsilon, c, None)
+}
+
+fn evaluate_impl(
+    problem: &Problem,
+    lqr: &Lqr,
+    k: &Mat,
+    epsilon: Option<f64>,
+    c: &Mat,
+    factorised: Option<&linalg::riccati::FactorisedClosedLoop>,
 ) -> Result<GainMetrics, AnalysisError> {
     type Solve = Box<dyn Fn(&Mat) -> Result<(Mat, f64), LinalgError>>;
     let m = checked_closed_loop(&problem.a, &problem.b, k)?;
@@ -295,7 +327,10 @@ pub fn evaluate_with(
         let solve = Box::new(move |q: &Mat| solver.solve(q).map(|s| (s.x, s.residual)));
         (r_hat, stability, solve)
     } else {
-        let solver = linalg::LyapunovSolver::adjoint(&m);
+        let solver = match factorised.filter(|f| f.m == m) {
+            Some(f) => Ok(std::sync::Arc::clone(&f.adjoint)),
+            None => linalg::LyapunovSolver::adjoint(&m).map(std::sync::Arc::new),
+        };
         let ev = solver.as_ref().ok().and_then(|s| s.schur_eigenvalues());
         let stability = Stability::of(&m, ev);
         let max_real = stability.max_real();
@@ -366,27 +401,43 @@ fn assemble(
     let v = &problem.v;
     let (pt, pt_res) = solve(&lemma1_rhs(k, &lqr.k, r_lemma))?;
     let mut residual = p_res.max(w_res).max(pt_res);
+    // V^-1 once for tr(W^-1 V^-1) and tr(W_eps^-1 V^-1).
+    let v_inv = linalg::psd::spd_inverse(v);
+    let trace_inv = |w: &Mat, ev: &[f64]| {
+        let wi = gramian_inverse(w, ev)?;
+        let t = linalg::trace_product(&wi, v_inv.as_ref()?);
+        Some((t, wi.trace()))
+    };
     let trace_weps_inv_vinv = match epsilon {
         Some(eps) => {
             let (we, we_res) = solve(&gramian_rhs(c, eps))?;
             residual = residual.max(we_res);
-            trace_inverse(&we, v)
+            trace_inv(&we, &linalg::sym_eigenvalues(&we)).map(|t| t.0)
         }
         None => None,
     };
     // A stabilizing gain can still overflow the metrics (a closed loop at the edge of the range
     // of floating point); no result may carry an infinite cost or observability.
+    let (lq_cost, lq_excess, trace_wv) = (
+        linalg::trace_product(&p, v),
+        linalg::trace_product(&pt, v),
+        linalg::trace_product(&w, v),
+    );
     for (value, what) in [
-        ((&p * v).trace(), "J_s(K) = tr(P V)"),
-        ((&pt * v).trace(), "tr((P - P*) V)"),
-        ((&w * v).trace(), "tr(W V)"),
+        (lq_cost, "J_s(K) = tr(P V)"),
+        (lq_excess, "tr((P - P*) V)"),
+        (trace_wv, "tr(W V)"),
     ] {
         if !value.is_finite() {
             return Err(LinalgError::NonFinite { what }.into());
         }
     }
-    let n = problem.n();
-    let eye = Mat::identity(n, n);
+    let gramian_eigenvalues = linalg::sym_eigenvalues(&w);
+    let inverse_traces = trace_inv(&w, &gramian_eigenvalues);
+    let trace_winv = match &v_inv {
+        Some(_) => inverse_traces.map(|t| t.1),
+        None => gramian_inverse(&w, &gramian_eigenvalues).map(|wi| wi.trace()),
+    };
     let max_real = stability.max_real();
     let spectral_radius = problem.is_discrete().then(|| stability.spectral_radius());
     Ok(GainMetrics {
@@ -395,16 +446,16 @@ fn assemble(
         k: k.clone(),
         closed_loop_eigenvalues: stability.0.unwrap_or_default(),
         closed_loop: m,
-        lq_excess: (&pt * v).trace(),
-        lq_cost: (&p * v).trace(),
+        lq_excess,
+        lq_cost,
         lq_cost_optimal: lqr.cost,
-        trace_wv: (&w * v).trace(),
+        trace_wv,
         trace_w: w.trace(),
-        trace_winv_vinv: trace_inverse(&w, v),
-        trace_winv: trace_inverse(&w, &eye),
+        trace_winv_vinv: inverse_traces.map(|t| t.0),
+        trace_winv,
         trace_weps_inv_vinv,
         epsilon,
-        gramian_eigenvalues: linalg::sym_eigenvalues(&w),
+        gramian_eigenvalues,
         p,
         w,
         evidence: Evidence {

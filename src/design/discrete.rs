@@ -142,13 +142,14 @@ pub fn solve_dual(
         "{}: the optimum is the DLQR gain for Q + C'C/nu* (docs/discrete-time.md (a))",
         problem.time_domain.describe()
     )];
-    let finish =
-        |k: Mat,
-         nu: Option<f64>,
-         status: Status,
-         solves: usize,
-         iterations: usize,
-         notes: Vec<String>| { run.dual(&k, nu, status, (solves, iterations), notes) };
+    let finish = |k: Mat,
+                  nu: Option<f64>,
+                  status: Status,
+                  solves: usize,
+                  iterations: usize,
+                  notes: Vec<String>| {
+        run.dual((&k, None), nu, status, (solves, iterations), notes)
+    };
     let (ctc, range) = multiplier_range(problem, settings.range)?;
     let Some((scale, s_lo, s_hi)) = range else {
         notes.push(BLIND_ADVERSARY.to_string());
@@ -296,7 +297,7 @@ pub(super) fn solve_sdp(
     let sol = super::trace_sdp::solve_gain(&settings.sdp, budget, build, fallback, &mut notes)?;
     let (k, total_iterations) = (sol.k.clone(), sol.iterations);
     let status = sol.stopped.map_or(Status::Converged, Status::from);
-    let mut r = run.dual(&k, None, status, (0, total_iterations), notes)?;
+    let mut r = run.dual((&k, None), None, status, (0, total_iterations), notes)?;
     r.solver.primal_residual = Some(sol.primal_residual).filter(|v| v.is_finite());
     r.solver.dual_residual = Some(sol.dual_residual).filter(|v| v.is_finite());
     r.solver.riccati_solves = None;

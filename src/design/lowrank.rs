@@ -126,7 +126,7 @@ pub(super) fn solve_dense(
     ));
     let method = Method::DualLowRank;
     let run = super::root::Problem1Run::new((problem, nominal), lambda, Some(spec.epsilon), method);
-    run.result(&d.k, d.dual_multiplier, d.status, notes, || {
+    run.result((&d.k, None), d.dual_multiplier, d.status, notes, || {
         SolverInfo::dual(d.iterations, d.solve_seconds, d.riccati_solves)
     })
 }

@@ -12,6 +12,7 @@ use super::{DesignError, DesignResult, DualSearchError, Method, Objective, Solve
 use crate::Mat;
 use crate::cancel::{Budget, Interrupt};
 use crate::linalg;
+use crate::linalg::riccati::FactorisedClosedLoop;
 use crate::lqr::Lqr;
 use crate::metrics;
 use crate::model::Problem;
@@ -32,11 +33,12 @@ pub(crate) fn multiplier_range(
     range: f64,
 ) -> Result<(Mat, Option<(f64, f64, f64)>), DesignError> {
     let ctc = problem.c.transpose() * &problem.c;
-    let cnorm = linalg::spectral_norm(&ctc);
+    // Both symmetric: their norms from eigenvalues, not an SVD.
+    let cnorm = linalg::eig::sym_spectral_norm(&ctc);
     if cnorm == 0.0 {
         return Ok((ctc, None));
     }
-    let qnorm = linalg::spectral_norm(&problem.q);
+    let qnorm = linalg::eig::sym_spectral_norm(&problem.q);
     let scale = if qnorm > 0.0 { cnorm / qnorm } else { cnorm };
     let (s_lo, s_hi) = ((scale / range).ln(), (scale * range).ln());
     if !(s_lo.is_finite() && s_hi.is_finite() && s_lo < s_hi) {
@@ -87,19 +89,20 @@ impl<'a> Problem1Run<'a> {
     }
 
     /// The result for the gain `k` (multiplier `nu`): its metrics recomputed from `k`
-    /// ([`metrics::evaluate`]), and a [`Status::Converged`] demoted to
+    /// ([`metrics::evaluate_factorised`], reusing the factorisation of its closed loop when the
+    /// caller has one), and a [`Status::Converged`] demoted to
     /// [`Status::NotCertified`] with a note when the slack `lambda - tr((P - P*) V)` is below
     /// `-1e-7 max(lambda, 1e-12 J*)`. `solver` is called after the metrics.
     pub(crate) fn result(
         &self,
-        k: &Mat,
+        (k, factorised): (&Mat, Option<&FactorisedClosedLoop>),
         nu: Option<f64>,
         mut status: Status,
         mut notes: Vec<String>,
         solver: impl FnOnce() -> SolverInfo,
     ) -> Result<DesignResult, DesignError> {
         let (lambda, nominal) = (self.lambda, self.nominal);
-        let m = metrics::evaluate(self.problem, nominal, k, self.epsilon)?;
+        let m = metrics::evaluate_factorised(self.problem, nominal, k, self.epsilon, factorised)?;
         let slack = lambda - m.lq_excess;
         if status == Status::Converged && slack < -1e-7 * lambda.max(nominal.cost * 1e-12) {
             status = Status::NotCertified;
@@ -123,7 +126,7 @@ impl<'a> Problem1Run<'a> {
     /// `iterations` root-finding iterations, timed from [`Problem1Run::start`].
     pub(crate) fn dual(
         &self,
-        k: &Mat,
+        k: (&Mat, Option<&FactorisedClosedLoop>),
         nu: Option<f64>,
         status: Status,
         (riccati_solves, iterations): (usize, usize),

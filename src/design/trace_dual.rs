@@ -49,8 +49,10 @@ use super::root::{BLIND_ADVERSARY, Problem1Run, multiplier_range};
 use super::{DesignError, DesignResult, DualSearchError, Method, Status, check_positive};
 use crate::Mat;
 use crate::linalg::dense::matmul;
+use crate::linalg::riccati::FactorisedClosedLoop;
 use crate::linalg::{self, LinalgError, LyapunovSolver};
 use crate::lqr::Lqr;
+use crate::metrics;
 use crate::model::Problem;
 use std::sync::Arc;
 
@@ -108,10 +110,18 @@ struct Point {
     excess: f64,
     /// `d ln(excess) / d ln(nu)` (negative; NaN if it could not be formed).
     dln: f64,
+    /// `d^2 ln(excess) / d ln(nu)^2` (NaN if it could not be formed).
+    d2ln: f64,
     /// The CARE solution `X_nu`, a warm start for nearby multipliers.
     x: Mat,
-    /// `dX/ds = -W/nu` (the first-order predictor of the warm start).
+    /// `dX/ds = -W/nu` (the first-order term of the warm-start predictor).
     dxds: Mat,
+    /// `d^2X/ds^2 = W/nu - 2 Y/nu^2` (the second-order term; `None` at a point that meets the
+    /// tolerance, where no step follows).
+    d2xds2: Option<Mat>,
+    /// The factorised closed loop `A + BK` (reused by the final metrics when this point is the
+    /// answer).
+    closed_loop: FactorisedClosedLoop,
 }
 
 /// The data shared by every evaluation.
@@ -120,6 +130,10 @@ struct Data<'a> {
     nominal: &'a Lqr,
     ctc: Mat,
     r_inv: Mat,
+    /// `ln lambda`.
+    target: f64,
+    /// [`DualSettings::tolerance`].
+    tolerance: f64,
 }
 
 /// `K_nu = LQR(A, B, Q + C'C/nu, R)` in the paper's convention, its excess `tr(K~'R K~ S)` and
@@ -142,13 +156,19 @@ fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
     };
     let k = -sol.gain;
     // The CARE's own factorisation of the closed loop where it kept one (large n).
-    let (fwd, adj) = match sol.closed_loop {
-        Some(cl) => (cl.forward, cl.adjoint),
+    let closed_loop = match sol.closed_loop {
+        Some(cl) => cl,
         None => {
-            let (fwd, adj) = LyapunovSolver::pair(&(a + matmul(b, &k)))?;
-            (Arc::new(fwd), Arc::new(adj))
+            let m = metrics::closed_loop(a, b, &k);
+            let (fwd, adj) = LyapunovSolver::pair(&m)?;
+            FactorisedClosedLoop {
+                m,
+                forward: Arc::new(fwd),
+                adjoint: Arc::new(adj),
+            }
         }
     };
+    let (fwd, adj) = (&closed_loop.forward, &closed_loop.adjoint);
     // S: M S + S M' + V = 0 (the excess); W: M'W + WM + C'C = 0 (its derivative).
     let sg = fwd.solve(&problem.v)?.x;
     let w = adj.solve(&d.ctc)?.x;
@@ -159,6 +179,19 @@ fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
     let bwswb = matmul(&wb.transpose(), &matmul(&sg, &wb));
     let tswgw = d.r_inv.dot(&bwswb);
     let dln = -2.0 * tswgw / (nu * nu * excess);
+    // The second derivative (module docs): Y: M'Y + YM + WGW = 0, U = tr(G W S Y); not needed
+    // where the tolerance is met (no step follows).
+    let (d2ln, d2xds2) = if (excess.max(f64::MIN_POSITIVE).ln() - d.target).abs() > d.tolerance {
+        let wgw = linalg::symmetrize(&matmul(&matmul(&wb, &d.r_inv), &wb.transpose()));
+        let y = adj.solve(&wgw)?.x;
+        let u = d
+            .r_inv
+            .dot(&matmul(&wb.transpose(), &matmul(&sg, &matmul(&y, b))));
+        let d2ln = -2.0 * dln - dln * dln - 12.0 * u / (nu * nu * nu * excess);
+        (d2ln, Some(&w / nu - y * (2.0 / (nu * nu))))
+    } else {
+        (f64::NAN, None)
+    };
     Ok(Point {
         s,
         nu,
@@ -169,9 +202,39 @@ fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
         } else {
             f64::NAN
         },
+        d2ln: if d2ln.is_finite() { d2ln } else { f64::NAN },
         x: sol.x,
+        d2xds2,
         dxds: w / -nu,
+        closed_loop,
     })
+}
+
+/// The step `ds` to the root of the local model of `f` at `p` (`f(p) = fc`): of the quadratic
+/// `fc + f' ds + f'' ds^2 / 2` when `f''` is known and the model has a real root (the root of
+/// smaller modulus, in the cancellation-free form), else Halley's step when its correction is
+/// positive, else Newton's `-fc / f'`. Third-order convergence against Newton's second order:
+/// at n = 1000 one CARE fewer per search.
+fn model_step(p: &Point, fc: f64) -> f64 {
+    let (d1, d2) = (p.dln, p.d2ln);
+    let newton = -fc / d1;
+    if !d2.is_finite() || !newton.is_finite() {
+        return newton;
+    }
+    let disc = d1 * d1 - 2.0 * fc * d2;
+    if disc >= 0.0 {
+        let q = d1 + d1.signum() * disc.sqrt();
+        let ds = -2.0 * fc / q;
+        if ds.is_finite() {
+            return ds;
+        }
+    }
+    let halley = 1.0 - 0.5 * fc * d2 / (d1 * d1);
+    if halley > 0.5 {
+        newton / halley
+    } else {
+        newton
+    }
 }
 
 /// Solve Problem 1 by the dual search. `nominal` is the LQR design of `problem`.
@@ -186,43 +249,52 @@ pub fn solve(
     let mut solves = 0usize;
     let mut notes = Vec::new();
     // The Riccati solves count the nominal one.
-    let finish = |k: &Mat, nu, status, (solves, iterations): (usize, usize), notes| {
-        run.dual(k, nu, status, (solves + 1, iterations), notes)
-    };
+    let finish =
+        |k: (&Mat, Option<&FactorisedClosedLoop>),
+         nu,
+         status,
+         (solves, iterations): (usize, usize),
+         notes| { run.dual(k, nu, status, (solves + 1, iterations), notes) };
     let (ctc, range) = multiplier_range(problem, settings.range)?;
     let Some((scale, s_lo, s_hi)) = range else {
         notes.push(BLIND_ADVERSARY.to_string());
-        return finish(&nominal.k, None, Status::Converged, (0, 0), notes);
+        return finish((&nominal.k, None), None, Status::Converged, (0, 0), notes);
     };
     let r_inv = linalg::psd::spd_inverse(&problem.r).ok_or(LinalgError::Singular { what: "R" })?;
+    let target = lambda.ln();
     let data = Data {
         problem,
         nominal,
         ctc,
         r_inv,
+        target,
+        tolerance: settings.tolerance,
     };
-    let target = lambda.ln();
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
     let small_n = problem.n() < linalg::lyapunov::SIGN_MIN_N;
-    // Warm starts from the nearest multiplier evaluated so far: `(s, X, dX/ds)`.
-    let mut seen: Vec<(f64, Mat, Mat)> = Vec::new();
+    // Warm starts from the nearest multiplier evaluated so far: `(s, X, dX/ds, d^2X/ds^2)`.
+    let mut seen: Vec<(f64, Mat, Mat, Option<Mat>)> = Vec::new();
     let mut eval = |s: f64, solves: &mut usize| -> Result<Point, LinalgError> {
         *solves += 1;
         let mut warm = Vec::new();
-        if let Some((s0, x, dxds)) = seen
+        if let Some((s0, x, dxds, d2xds2)) = seen
             .iter()
             .min_by(|x, y| (x.0 - s).abs().total_cmp(&(y.0 - s).abs()))
         {
             let ds = s - s0;
             if ds.abs() <= WARM_START_RADIUS {
-                warm.push(linalg::symmetrize(&(x + dxds * ds)));
+                let mut predicted = x + dxds * ds;
+                if let Some(d2) = d2xds2 {
+                    predicted += d2 * (0.5 * ds * ds);
+                }
+                warm.push(linalg::symmetrize(&predicted));
             }
             if small_n {
                 warm.push(x.clone());
             }
         }
         let p = evaluate_nu(&data, s, &warm)?;
-        seen.push((s, p.x.clone(), p.dxds.clone()));
+        seen.push((s, p.x.clone(), p.dxds.clone(), p.d2xds2.clone()));
         Ok(p)
     };
     // The constraint never binds in the range: the bottom point, with a note.
@@ -234,7 +306,8 @@ pub fn solve(
             pb.excess, pb.nu
         ));
         let status = Status::ConstraintInactive;
-        finish(&pb.k, Some(pb.nu), status, (solves, iterations), notes)
+        let k = (&pb.k, Some(&pb.closed_loop));
+        finish(k, Some(pb.nu), status, (solves, iterations), notes)
     };
 
     // Safeguarded Newton on s. f decreases in s: `lo` has f >= 0 (s below the root), `hi` f <= 0.
@@ -259,8 +332,11 @@ pub fn solve(
                 .min_by(|x, y| x.s.total_cmp(&y.s))
                 .cloned();
             let status = super::root::stopped_status(why, feasible.is_some(), &mut notes);
-            let (k, nu) = feasible.map_or((nominal.k.clone(), None), |p| (p.k, Some(p.nu)));
-            return finish(&k, nu, status, (solves, iterations), notes);
+            let k = feasible
+                .as_ref()
+                .map_or((&nominal.k, None), |p| (&p.k, Some(&p.closed_loop)));
+            let nu = feasible.as_ref().map(|p| p.nu);
+            return finish(k, nu, status, (solves, iterations), notes);
         }
         // Close to the root the last Newton step is taken on the gain to first order,
         // `K + (dK/ds) ds` with `dK/ds = -R^-1 B' dX/ds`, when the quadratic remainder
@@ -274,8 +350,12 @@ pub fn solve(
             && fc.abs() <= FIRST_ORDER_FINISH
             && cur.dln.is_finite()
         {
-            let ds = -fc / cur.dln;
-            let curvature = (cur.dln - p.dln) / (cur.s - p.s);
+            let ds = model_step(&cur, fc);
+            let curvature = if cur.d2ln.is_finite() {
+                cur.d2ln
+            } else {
+                (cur.dln - p.dln) / (cur.s - p.s)
+            };
             let remainder = 0.5 * curvature.abs() * ds * ds;
             if remainder.is_finite() && remainder <= 0.01 * tol {
                 let dk = -(&data.r_inv * (problem.b.transpose() * &cur.dxds));
@@ -313,7 +393,7 @@ pub fn solve(
             break;
         }
         iterations += 1;
-        let step = -fc / cur.dln;
+        let step = model_step(&cur, fc);
         let newton = cur.s + step;
         let s_new = match (&lo, &hi) {
             (Some(l), Some(h)) => {
@@ -382,7 +462,8 @@ pub fn solve(
             iterations += its;
             if let Some(why) = why {
                 let status = super::root::stopped_status(why, true, &mut notes);
-                return finish(&b.k, Some(b.nu), status, (solves, iterations), notes);
+                let k = (&b.k, Some(&b.closed_loop));
+                return finish(k, Some(b.nu), status, (solves, iterations), notes);
             }
             best = b;
             converged = ok;
@@ -396,5 +477,57 @@ pub fn solve(
         }
     }
     let status = super::root::search_status(converged, iterations, best.excess, lambda, &mut notes);
-    finish(&best.k, Some(best.nu), status, (solves, iterations), notes)
+    let k = (&best.k, Some(&best.closed_loop));
+    finish(k, Some(best.nu), status, (solves, iterations), notes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The exact derivatives of a point (module docs) against central differences of the
+    /// evaluations at `s +- h`: `d ln E / ds`, `d^2 ln E / ds^2`, `dX/ds`, `d^2X/ds^2`.
+    #[test]
+    fn derivatives_match_central_differences() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (n, m, p) = (7, 3, 2);
+        let mut randn = |r, c| {
+            Mat::from_fn(r, c, |_, _| {
+                rng.sample::<f64, _>(rand_distr::StandardNormal)
+            })
+        };
+        let a = randn(n, n) / (n as f64).sqrt();
+        let b = randn(n, m);
+        let c = randn(p, n);
+        let eye = |k| Mat::identity(k, k);
+        let problem =
+            Problem::new(None, a, b, c, eye(n), eye(m), eye(n), Default::default()).unwrap();
+        let nominal = crate::lqr::lqr_for(&problem).unwrap();
+        let ctc = problem.c.transpose() * &problem.c;
+        let data = Data {
+            problem: &problem,
+            nominal: &nominal,
+            ctc,
+            r_inv: eye(m),
+            // A target far from every excess, so that every point forms its second order.
+            target: 1e3,
+            tolerance: 1e-10,
+        };
+        let (s, h) = (0.3, 1e-4);
+        let at = |s| evaluate_nu(&data, s, &[]).unwrap();
+        let (pm, p0, pp) = (at(s - h), at(s), at(s + h));
+        let lnf = |p: &Point| p.excess.ln();
+        let d1 = (lnf(&pp) - lnf(&pm)) / (2.0 * h);
+        assert!((p0.dln - d1).abs() < 1e-6 * d1.abs(), "{} vs {d1}", p0.dln);
+        let d2 = (lnf(&pp) - 2.0 * lnf(&p0) + lnf(&pm)) / (h * h);
+        let d2_of_d1 = (pp.dln - pm.dln) / (2.0 * h);
+        assert!((p0.d2ln - d2_of_d1).abs() < 1e-6 * d2_of_d1.abs().max(1.0));
+        assert!((p0.d2ln - d2).abs() < 1e-4 * d2.abs().max(1.0), "{} vs {d2}", p0.d2ln);
+        let x1 = (&pp.x - &pm.x) / (2.0 * h);
+        assert!((&p0.dxds - &x1).norm() < 1e-6 * x1.norm());
+        let x2 = (&pp.x - &p0.x * 2.0 + &pm.x) / (h * h);
+        let d2x = p0.d2xds2.as_ref().unwrap();
+        assert!((d2x - &x2).norm() < 1e-4 * x2.norm(), "{}", (d2x - &x2).norm() / x2.norm());
+    }
 }

@@ -47,6 +47,39 @@ pub fn spectral_norm(m: &Mat) -> f64 {
     }
 }
 
+/// `tr(A B) = sum_ij A_ij B_ji` in `O(n m)` flops, without forming the product (an `n x n`
+/// product for one trace costs `2n^3`: at n = 1000 the metrics of one gain spent 0.9 s in them).
+///
+/// ```
+/// use advobs::linalg::dense::trace_product;
+/// let a = nalgebra::dmatrix![1.0, 2.0; 3.0, 4.0];
+/// let b = nalgebra::dmatrix![5.0, 6.0; 7.0, 8.0];
+/// assert_eq!(trace_product(&a, &b), (&a * &b).trace());
+/// ```
+///
+/// # Panics
+/// If the shapes do not match (`A` is `n x m` and `B` is `m x n`), as the product would.
+pub fn trace_product(a: &Mat, b: &Mat) -> f64 {
+    assert!(
+        a.nrows() == b.ncols() && a.ncols() == b.nrows(),
+        "trace_product: {}x{} times {}x{}",
+        a.nrows(),
+        a.ncols(),
+        b.nrows(),
+        b.ncols()
+    );
+    // Column j of A against row j of B.
+    (0..a.ncols())
+        .map(|j| {
+            a.column(j)
+                .iter()
+                .enumerate()
+                .map(|(i, &x)| x * b[(j, i)])
+                .sum::<f64>()
+        })
+        .sum()
+}
+
 /// Frobenius norm without underflow or overflow: `s ||m / s||_F` with `s = max |m_ij|`
 /// (`nalgebra`'s `norm()` squares the entries, so entries below ~1e-154 count as 0 and entries
 /// above ~1e154 overflow). NaN for a NaN entry, `+inf` for an infinite one.

@@ -16,6 +16,31 @@ const FAER_EIG_MIN_N: usize = 64;
 /// `eigenvalues_of_matrices_that_stall_qr`).
 const QR_CAP_PER_N: usize = 100;
 
+/// Spectral norm `max |lambda_i|` of a symmetric matrix from its eigenvalues
+/// ([`sym_eigenvalues`]; `max |m_ii|` for a diagonal one), a fraction of the cost of the SVD of
+/// [`super::spectral_norm`] (at n = 1000 the two SVDs of the dual search's multiplier scale took
+/// 0.9 s). NaN for a NaN entry, `+inf` for an infinite one, like [`super::spectral_norm`].
+///
+/// ```
+/// let m = nalgebra::dmatrix![2.0, 1.0; 1.0, -3.0];
+/// let want = advobs::linalg::spectral_norm(&m);
+/// assert!((advobs::linalg::eig::sym_spectral_norm(&m) - want).abs() < 1e-14 * want);
+/// ```
+pub fn sym_spectral_norm(m: &Mat) -> f64 {
+    if !super::is_finite(m) {
+        return super::spectral_norm(m);
+    }
+    let n = m.nrows();
+    if (0..n).all(|j| (0..n).all(|i| i == j || m[(i, j)] == 0.0)) {
+        return m.diagonal().iter().fold(0.0, |acc, v| acc.max(v.abs()));
+    }
+    let ev = sym_eigenvalues(m);
+    if ev.iter().any(|v| v.is_nan()) {
+        return f64::NAN;
+    }
+    ev.iter().fold(0.0, |acc, v| acc.max(v.abs()))
+}
+
 /// Eigenvalues of the symmetric part of `m`, in descending order.
 ///
 /// All NaN when `m` has a NaN or infinite entry (its spectrum is undefined) or, which has not been

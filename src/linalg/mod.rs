@@ -23,11 +23,12 @@ pub(crate) mod recsy;
 pub mod riccati;
 mod riccati_shared;
 pub(crate) mod schur;
+mod sign_kernels;
 pub mod stein;
 
 pub use care_cross::care_cross;
 pub use dare::{Dare, DareSettings, dare, dare_cross, dare_with};
-pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows};
+pub use dense::{inverse, is_finite, rel_diff, spectral_norm, symmetrize, to_rows, trace_product};
 pub use eig::{closed_loop_eigenvalues, max_real_eigenvalue, sym_eigenvalues};
 pub use expm::expm;
 pub use lyapunov::{Lyapunov, LyapunovSolver, lyap, lyap_adjoint};

@@ -35,6 +35,7 @@
 use super::dense::{from_faer, matmul};
 use super::lyapunov::LyapunovSolver;
 use super::riccati_shared::RiccatiRefinement;
+use super::sign_kernels::{SYMMETRIC_KERNEL_MIN_N, SignKernel};
 use super::{LinalgError, check_finite, check_square, symmetrize};
 use crate::Mat;
 use faer::linalg::solvers::SolveLstsqCore;
@@ -267,9 +268,13 @@ pub fn care_with(
         let (w, its) = hamiltonian_sign(a, &gs, &qs, settings.max_sign_iterations, kernel)?;
         let y = graph_solution(&w, n)?;
         let (y, steps) = newton_refine(a, &fs, &qs, y, settings, false)?;
-        finish(a, &f, &l, &q, y * s, s, its, steps, settings, start)
+        finish((a, b), &f, &l, &q, y * s, s, its, steps, settings, start)
     };
     if n >= SYMMETRIC_KERNEL_MIN_N {
+        // Block Cholesky first (it needs Q > 0), then Bunch–Kaufman, then LU.
+        if let Ok(care) = attempt(SignKernel::BlockCholesky) {
+            return Ok(care);
+        }
         match attempt(SignKernel::Symmetric) {
             Err(LinalgError::NoStabilizingSolution { .. }) => {}
             other => return other,
@@ -311,13 +316,13 @@ pub fn care_warm_with(
     check_square(x0, n, "X0")?;
     check_finite(x0, "X0")?;
     let (x, newton_steps) = newton_refine(a, &f, &q, symmetrize(x0), settings, true)?;
-    finish(a, &f, &l, &q, x, 1.0, 0, newton_steps, settings, start)
+    finish((a, b), &f, &l, &q, x, 1.0, 0, newton_steps, settings, start)
 }
 
 /// Certify a candidate (stabilizing, small residual) and assemble the result.
 #[allow(clippy::too_many_arguments)]
 fn finish(
-    a: &Mat,
+    (a, b): (&Mat, &Mat),
     f: &Mat,
     l: &Mat,
     q: &Mat,
@@ -335,7 +340,14 @@ fn finish(
         });
     }
     let (_, residual) = residual_parts(a, f, q, &x);
-    let (max_real, factorised) = closed_loop_stability(closed_loop(a, f, &x));
+    // gain = R^-1 B'X = L^-T (F'X)
+    let gain = l
+        .transpose()
+        .solve_upper_triangular(&matmul(&f.transpose(), &x))
+        .ok_or(LinalgError::Singular { what: "R" })?;
+    // The closed loop of the returned gain, formed as `metrics::closed_loop` forms `A + BK` for
+    // `K = -gain` (bit for bit), so that the metrics of that gain can reuse its factorisation.
+    let (max_real, factorised) = closed_loop_stability(a + b * (-&gain));
     if max_real.is_nan() || max_real >= 0.0 {
         return Err(LinalgError::NoStabilizingSolution {
             reason: format!(
@@ -345,11 +357,6 @@ fn finish(
         });
     }
     settings.refinement.accept(residual)?;
-    // gain = R^-1 B'X = L^-T (F'X)
-    let gain = l
-        .transpose()
-        .solve_upper_triangular(&matmul(&f.transpose(), &x))
-        .ok_or(LinalgError::Singular { what: "R" })?;
     Ok(Care {
         x,
         gain,
@@ -366,152 +373,6 @@ fn finish(
 /// `A - G X = A - F (X F)'`.
 fn closed_loop(a: &Mat, f: &Mat, x: &Mat) -> Mat {
     a - matmul(f, &matmul(x, f).transpose())
-}
-
-/// How the sign iteration inverts the symmetric `W = J Z`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum SignKernel {
-    /// LU with partial pivoting, `2N^3` flops: the most robust (it keeps the sign of Hamiltonian
-    /// eigenvalues ~1e-9 ||H|| from the origin, CAREX 2.4 at eps = 1e-9, where Bunch–Kaufman
-    /// loses it).
-    Lu,
-    /// Bunch–Kaufman (rook pivoting), `N^3` flops: ~1.4x faster at n = 1000.
-    Symmetric,
-}
-
-/// Order from which the sign iteration uses [`SignKernel::Symmetric`] first.
-const SYMMETRIC_KERNEL_MIN_N: usize = 128;
-
-/// A symmetric inverse in permuted storage: `W^-1(r, c) = s(perm[r], perm[c])`, with
-/// `log|det W|`.
-struct SymInverse {
-    s: faer::Mat<f64>,
-    perm: Vec<usize>,
-    logdet: f64,
-}
-
-/// Inverse (symmetrised) and `log|det W|` by LU; `None` if singular.
-fn lu_inverse(w: &faer::Mat<f64>) -> Option<SymInverse> {
-    let nn = w.nrows();
-    let (mut s, logdet) = super::dense::lu_inverse(w.as_ref())?;
-    for j in 0..nn {
-        for i in j + 1..nn {
-            let v = 0.5 * (s[(i, j)] + s[(j, i)]);
-            s[(i, j)] = v;
-            s[(j, i)] = v;
-        }
-    }
-    Some(SymInverse {
-        s,
-        perm: (0..nn).collect(),
-        logdet,
-    })
-}
-
-/// Inverse of a symmetric (indefinite) matrix from its Bunch–Kaufman factorisation with rook
-/// pivoting, `P W P' = L B L'`; `None` if `W` is singular.
-///
-/// `W^-1 = P' L^-T B^-1 L^-1 P`: the unit-triangular inverse, the block-diagonal scaling and the
-/// triangular product (lower half only) cost `N^3` flops against `2N^3` for an LU-based inverse,
-/// and the result is exactly symmetric. `P` is returned, not applied.
-fn sym_inverse(w: &faer::Mat<f64>) -> Option<SymInverse> {
-    use faer::linalg::cholesky::lblt::factor::{
-        LbltParams, PivotingStrategy, cholesky_in_place, cholesky_in_place_scratch,
-    };
-    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
-    let nn = w.nrows();
-    let par = super::dense::par_for(nn);
-    let mut params: LbltParams = faer::Auto::<f64>::auto();
-    params.pivoting = PivotingStrategy::Rook;
-    let mut l = w.clone();
-    let mut subdiag = faer::diag::Diag::<f64>::zeros(nn);
-    let (mut fwd, mut bwd) = (vec![0usize; nn], vec![0usize; nn]);
-    let mut mem = faer::dyn_stack::MemBuffer::new(cholesky_in_place_scratch::<usize, f64>(
-        nn,
-        par,
-        params.into(),
-    ));
-    cholesky_in_place(
-        l.as_mut(),
-        subdiag.as_mut(),
-        &mut fwd,
-        &mut bwd,
-        par,
-        faer::dyn_stack::MemStack::new(&mut mem),
-        params.into(),
-    );
-    let sd = subdiag.column_vector();
-    // B^-1 blocks `(p, q, r, is_2x2)` and log|det B| (L is unit triangular).
-    let mut binv = vec![(0.0, 0.0, 0.0, false); nn];
-    let mut logdet = 0.0;
-    let mut i = 0;
-    while i < nn {
-        if sd[i] == 0.0 || i + 1 == nn {
-            let d = l[(i, i)];
-            if !(d != 0.0 && d.is_finite()) {
-                return None;
-            }
-            logdet += d.abs().ln();
-            binv[i] = (1.0 / d, 0.0, 0.0, false);
-            i += 1;
-        } else {
-            let (a, b, c) = (l[(i, i)], sd[i], l[(i + 1, i + 1)]);
-            let det = a * c - b * b;
-            if !(det != 0.0 && det.is_finite()) {
-                return None;
-            }
-            logdet += det.abs().ln();
-            binv[i] = (c / det, -b / det, a / det, true);
-            i += 2;
-        }
-    }
-    let mut linv = faer::Mat::<f64>::zeros(nn, nn);
-    faer::linalg::triangular_inverse::invert_unit_lower_triangular(linv.as_mut(), l.as_ref(), par);
-    drop(l);
-    // M = B^-1 L^-1, column by column (L^-1 is unit lower triangular; its stored diagonal and
-    // upper part are not read).
-    let mut m = faer::Mat::<f64>::zeros(nn, nn);
-    for j in 0..nn {
-        let lcol = linv.col_as_slice(j);
-        let mcol = m.col_as_slice_mut(j);
-        let lij = |i: usize| match i.cmp(&j) {
-            std::cmp::Ordering::Less => 0.0,
-            std::cmp::Ordering::Equal => 1.0,
-            std::cmp::Ordering::Greater => lcol[i],
-        };
-        let mut i = if j > 0 && binv[j - 1].3 { j - 1 } else { j };
-        while i < nn {
-            let (p, q, r, two) = binv[i];
-            if two {
-                let (x, y) = (lij(i), lij(i + 1));
-                mcol[i] = p * x + q * y;
-                mcol[i + 1] = q * x + r * y;
-                i += 2;
-            } else {
-                mcol[i] = p * lij(i);
-                i += 1;
-            }
-        }
-    }
-    // S = L^-T M (lower half), then mirrored.
-    let mut s = faer::Mat::<f64>::zeros(nn, nn);
-    matmul(
-        s.as_mut(),
-        BlockStructure::TriangularLower,
-        faer::Accum::Replace,
-        linv.transpose(),
-        BlockStructure::UnitTriangularUpper,
-        m.as_ref(),
-        BlockStructure::Rectangular,
-        1.0,
-        par,
-    );
-    super::dense::mirror_lower(&mut s);
-    Some(SymInverse {
-        s,
-        perm: bwd,
-        logdet,
-    })
 }
 
 /// Sign of the Hamiltonian `H = [A, -G; -Q, -A']` by the determinant-scaled Newton iteration,
@@ -546,11 +407,7 @@ fn hamiltonian_sign(
     let mut iterations = 0;
     for k in 1..=max_iterations {
         iterations = k;
-        let inv = match kernel {
-            SignKernel::Lu => lu_inverse(&w),
-            SignKernel::Symmetric => sym_inverse(&w),
-        }
-        .ok_or_else(singular)?;
+        let inv = kernel.invert(&w, n).ok_or_else(singular)?;
         let c = if scale {
             (-inv.logdet / nn as f64).exp()
         } else {
@@ -847,7 +704,7 @@ mod tests {
         let b = randn(n, n / 3);
         let q = Mat::identity(n, n);
         let Problem { g, f, .. } = validate(&a, &b, &q, &Mat::identity(n / 3, n / 3)).unwrap();
-        let x: Vec<Mat> = [SignKernel::Lu, SignKernel::Symmetric]
+        let x: Vec<Mat> = [SignKernel::Lu, SignKernel::Symmetric, SignKernel::BlockCholesky]
             .iter()
             .map(|&k| {
                 let (w, _) = hamiltonian_sign(&a, &g, &q, 100, k).unwrap();
@@ -855,7 +712,9 @@ mod tests {
             })
             .collect();
         assert!((&x[0] - &x[1]).norm() < 1e-10 * x[0].norm());
+        assert!((&x[0] - &x[2]).norm() < 1e-10 * x[0].norm());
         assert!(residual_parts(&a, &f, &q, &x[1]).1 < 1e-12);
+        assert!(residual_parts(&a, &f, &q, &x[2]).1 < 1e-12);
         let s = care(&a, &b, &q, &Mat::identity(n / 3, n / 3)).unwrap();
         assert!((&s.x - &x[0]).norm() < 1e-10 * x[0].norm());
     }
