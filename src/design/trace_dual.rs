@@ -32,18 +32,31 @@
 //! ```
 //!
 //! one extra Lyapunov solve (`W`) on the factorisation of the closed loop that `S` already uses
-//! ([`LyapunovSolver::pair`]). Newton steps are safeguarded by the bracket (bisection when a step
-//! leaves it or `|f|` does not halve; at most [`MAX_BRACKETING_STEP`] in `s` before a bracket
-//! exists), and Brent's method on the bracket is the fallback when the derivative is unusable.
-//! A CARE is warm-started by Newton–Kleinman with the Benner–Byers exact line search
-//! ([`linalg::riccati::care_warm`]) from the nearest multiplier evaluated so far: below
-//! `n =` [`linalg::lyapunov::SIGN_MIN_N`] (where a Lyapunov solve is cheap) from its solution
-//! `X` (`G` does not depend on `nu`, so it is stabilizing for every `nu`), at any `n` within
-//! [`WARM_START_RADIUS`] in `s` from the first-order prediction `X + (dX/ds) ds`,
-//! `dX/ds = -W/nu` (then one or two Newton steps reach the rounding level; farther away a
-//! Newton–Kleinman step, one sign-function Lyapunov solve at large `n`, gains too little against
-//! the cold solver). Any failure of a warm start falls back to the plain `X`, then to the cold
-//! solver.
+//! ([`LyapunovSolver::pair`]). So is the second derivative: with `Y` the solution of
+//! `(A+BK)'Y + Y(A+BK) + WGW = 0` (one more solve on the same factorisation), `dW/dnu = 2Y/nu^2`
+//! and, by the adjoint identity `tr(L^-1(H) Z) = tr(H L*^-1(Z))`, `d tr(SWGW)/dnu =
+//! 6 tr(G W S Y)/nu^2`, so that
+//!
+//! ```text
+//! f'' = -2 f' - f'^2 - 12 tr(G W S Y) / (nu^3 excess),   d^2X/ds^2 = W/nu - 2Y/nu^2
+//! ```
+//!
+//! (checked against central differences in the unit tests). The step is the root of the local
+//! quadratic model `f + f' ds + f'' ds^2 / 2` (third-order convergence: at n = 1000 the search
+//! evaluates three multipliers where Newton's steps took four), safeguarded by the bracket
+//! (bisection when a step leaves it or `|f|` does not halve; at most [`MAX_BRACKETING_STEP`] in `s`
+//! before a bracket exists), and Brent's method on the bracket is the fallback when the
+//! derivative is unusable. A CARE is warm-started by Newton–Kleinman with the Benner–Byers exact
+//! line search ([`linalg::riccati::care_warm`]) from the nearest multiplier evaluated so far:
+//! below `n =` [`linalg::lyapunov::SIGN_MIN_N`] (where a Lyapunov solve is cheap) from its
+//! solution `X` (`G` does not depend on `nu`, so it is stabilizing for every `nu`), at any `n`
+//! within [`WARM_START_RADIUS`] in `s` from the second-order prediction
+//! `X + X' ds + X'' ds^2 / 2`, whose first Newton step runs on the nearby closed loop's Schur form
+//! by defect correction ([`linalg::riccati::care_warm_near`]: two solves instead of a Schur
+//! decomposition). Farther away a Newton–Kleinman step gains too little against the cold solver.
+//! Any failure of a warm start falls back to the plain `X`, then to the cold solver. The answer's
+//! metrics reuse the factorisation of its closed loop that its CARE kept
+//! ([`metrics::evaluate_factorised`]).
 
 use super::root::{BLIND_ADVERSARY, Problem1Run, multiplier_range};
 use super::{DesignError, DesignResult, DualSearchError, Method, Status, check_positive};
@@ -88,9 +101,9 @@ impl Default for DualSettings {
 /// Largest Newton step in `s = ln nu` while no bracket of the root is known.
 pub const MAX_BRACKETING_STEP: f64 = 4.0;
 
-/// Distance in `s = ln nu` within which a CARE is warm-started from the first-order prediction
-/// at any `n` (module docs; measured at n = 1000: from `ds ~ 0.05` Newton–Kleinman takes longer
-/// than the cold sign-function solver).
+/// Distance in `s = ln nu` within which a CARE is warm-started from the second-order prediction
+/// at any `n` (module docs; measured at n = 1000 with the first-order prediction: from
+/// `ds ~ 0.05` Newton–Kleinman took longer than the cold sign-function solver).
 pub const WARM_START_RADIUS: f64 = 0.01;
 
 /// `|ln(excess / lambda)|` below which the last Newton step may be taken on the gain to first
@@ -142,15 +155,19 @@ struct Data<'a> {
 ///
 /// `warm`: initial guesses for Newton–Kleinman, tried in order (module docs); when every one
 /// fails (or there is none) the cold solver is used.
-fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
+fn evaluate_nu(
+    d: &Data,
+    s: f64,
+    warm: &[(Mat, Option<&FactorisedClosedLoop>)],
+) -> Result<Point, LinalgError> {
     let problem = d.problem;
     let nu = s.exp();
     let qn = &problem.q + &d.ctc / nu;
     let (a, b, r) = (&problem.a, &problem.b, &problem.r);
-    let sol = match warm
-        .iter()
-        .find_map(|x0| linalg::riccati::care_warm(a, b, &qn, r, x0).ok())
-    {
+    let sol = match warm.iter().find_map(|(x0, near)| match near {
+        Some(near) => linalg::riccati::care_warm_near((a, b, &qn, r), x0, near).ok(),
+        None => linalg::riccati::care_warm(a, b, &qn, r, x0).ok(),
+    }) {
         Some(sol) => sol,
         None => linalg::care(a, b, &qn, r)?,
     };
@@ -170,8 +187,9 @@ fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
     };
     let (fwd, adj) = (&closed_loop.forward, &closed_loop.adjoint);
     // S: M S + S M' + V = 0 (the excess); W: M'W + WM + C'C = 0 (its derivative).
-    let sg = fwd.solve(&problem.v)?.x;
-    let w = adj.solve(&d.ctc)?.x;
+    // Unverified solves: the answer's metrics are recomputed with residuals.
+    let sg = fwd.solve_unverified(&problem.v)?;
+    let w = adj.solve_unverified(&d.ctc)?;
     let kt = &k - &d.nominal.k;
     let excess = (r * &kt).dot(&matmul(&kt, &sg));
     // tr(S W G W) = tr(R^-1 (B'W) S (W B)).
@@ -183,7 +201,7 @@ fn evaluate_nu(d: &Data, s: f64, warm: &[Mat]) -> Result<Point, LinalgError> {
     // where the tolerance is met (no step follows).
     let (d2ln, d2xds2) = if (excess.max(f64::MIN_POSITIVE).ln() - d.target).abs() > d.tolerance {
         let wgw = linalg::symmetrize(&matmul(&matmul(&wb, &d.r_inv), &wb.transpose()));
-        let y = adj.solve(&wgw)?.x;
+        let y = adj.solve_unverified(&wgw)?;
         let u = d
             .r_inv
             .dot(&matmul(&wb.transpose(), &matmul(&sg, &matmul(&y, b))));
@@ -272,29 +290,34 @@ pub fn solve(
     };
     let f = |p: &Point| p.excess.max(f64::MIN_POSITIVE).ln() - target;
     let small_n = problem.n() < linalg::lyapunov::SIGN_MIN_N;
-    // Warm starts from the nearest multiplier evaluated so far: `(s, X, dX/ds, d^2X/ds^2)`.
-    let mut seen: Vec<(f64, Mat, Mat, Option<Mat>)> = Vec::new();
+    // Warm starts from the nearest multiplier evaluated so far.
+    let mut seen: Vec<Point> = Vec::new();
     let mut eval = |s: f64, solves: &mut usize| -> Result<Point, LinalgError> {
         *solves += 1;
         let mut warm = Vec::new();
-        if let Some((s0, x, dxds, d2xds2)) = seen
+        if let Some(p0) = seen
             .iter()
-            .min_by(|x, y| (x.0 - s).abs().total_cmp(&(y.0 - s).abs()))
+            .min_by(|x, y| (x.s - s).abs().total_cmp(&(y.s - s).abs()))
         {
-            let ds = s - s0;
+            let ds = s - p0.s;
             if ds.abs() <= WARM_START_RADIUS {
-                let mut predicted = x + dxds * ds;
-                if let Some(d2) = d2xds2 {
+                let mut predicted = &p0.x + &p0.dxds * ds;
+                if let Some(d2) = &p0.d2xds2 {
                     predicted += d2 * (0.5 * ds * ds);
                 }
-                warm.push(linalg::symmetrize(&predicted));
+                // Its first Newton step on the nearby closed loop's Schur form, where a solve
+                // on it is cheap against a factorisation (Bartels–Stewart).
+                let near = &p0.closed_loop;
+                let cheap =
+                    near.adjoint.method() == linalg::lyapunov::LyapunovMethod::BartelsStewart;
+                warm.push((linalg::symmetrize(&predicted), cheap.then_some(near)));
             }
             if small_n {
-                warm.push(x.clone());
+                warm.push((p0.x.clone(), None));
             }
         }
         let p = evaluate_nu(&data, s, &warm)?;
-        seen.push((s, p.x.clone(), p.dxds.clone(), p.d2xds2.clone()));
+        seen.push(p.clone());
         Ok(p)
     };
     // The constraint never binds in the range: the bottom point, with a note.
@@ -523,11 +546,19 @@ mod tests {
         let d2 = (lnf(&pp) - 2.0 * lnf(&p0) + lnf(&pm)) / (h * h);
         let d2_of_d1 = (pp.dln - pm.dln) / (2.0 * h);
         assert!((p0.d2ln - d2_of_d1).abs() < 1e-6 * d2_of_d1.abs().max(1.0));
-        assert!((p0.d2ln - d2).abs() < 1e-4 * d2.abs().max(1.0), "{} vs {d2}", p0.d2ln);
+        assert!(
+            (p0.d2ln - d2).abs() < 1e-4 * d2.abs().max(1.0),
+            "{} vs {d2}",
+            p0.d2ln
+        );
         let x1 = (&pp.x - &pm.x) / (2.0 * h);
         assert!((&p0.dxds - &x1).norm() < 1e-6 * x1.norm());
         let x2 = (&pp.x - &p0.x * 2.0 + &pm.x) / (h * h);
         let d2x = p0.d2xds2.as_ref().unwrap();
-        assert!((d2x - &x2).norm() < 1e-4 * x2.norm(), "{}", (d2x - &x2).norm() / x2.norm());
+        assert!(
+            (d2x - &x2).norm() < 1e-4 * x2.norm(),
+            "{}",
+            (d2x - &x2).norm() / x2.norm()
+        );
     }
 }

@@ -306,7 +306,23 @@ impl LyapunovSolver {
         self.solve_schur(q, symmetric)
     }
 
-    fn solve_schur(&self, q: &Mat, symmetric: bool) -> Result<Lyapunov, LinalgError> {
+    /// The solution alone, without its residual (a matrix product and four norms, a sixth of a
+    /// solve at n = 1000), for intermediate solves whose results are verified later (the dual
+    /// search's steps: its answer's metrics are recomputed with residuals). Bartels–Stewart when
+    /// this solver has a Schur form; otherwise [`LyapunovSolver::solve`], whose sign-function path
+    /// needs the residual to accept its result.
+    pub fn solve_unverified(&self, q: &Mat) -> Result<Mat, LinalgError> {
+        let n = self.dim();
+        check_square(q, n, "Q (Lyapunov)")?;
+        check_finite(q, "Q (Lyapunov)")?;
+        if self.sign.is_some() || n == 0 {
+            return self.solve(q).map(|s| s.x);
+        }
+        let symmetric = (q - q.transpose()).norm() <= 1e-14 * q.norm();
+        self.schur_solution(q, symmetric)
+    }
+
+    fn schur_solution(&self, q: &Mat, symmetric: bool) -> Result<Mat, LinalgError> {
         let RealSchur { u, t } = self.schur()?;
         let x = if t.nrows() >= RECSY_MIN_N {
             solve_schur_blocked(u, t, q, symmetric)?
@@ -316,6 +332,11 @@ impl LyapunovSolver {
         if !super::is_finite(&x) {
             return Err(LinalgError::LyapunovSingular);
         }
+        Ok(x)
+    }
+
+    fn solve_schur(&self, q: &Mat, symmetric: bool) -> Result<Lyapunov, LinalgError> {
+        let x = self.schur_solution(q, symmetric)?;
         let residual = if symmetric {
             // A X + X A' = (A X) + (A X)' for symmetric X: one product instead of two.
             let ax = if x.nrows() < SIGN_MIN_N {

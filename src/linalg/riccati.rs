@@ -11,9 +11,10 @@
 //!    without eigenvalue reordering (which neither `nalgebra` nor `faer` offers, so Laub's Schur
 //!    method is out of reach), and it is all dense inverses, which `faer` runs blocked and in
 //!    parallel. The iteration runs on the symmetric `W = J Z` (`hamiltonian_sign`), so every
-//!    iterate stays exactly Hamiltonian and large problems can use a symmetric indefinite
-//!    inverse at half the flops of LU (`SignKernel`). It fails to converge exactly when `H` has
-//!    eigenvalues on the imaginary axis, i.e. when no stabilizing solution exists.
+//!    iterate stays exactly Hamiltonian and large problems can use a symmetric inverse at half
+//!    the flops of LU: by block Cholesky elimination while the iterate's blocks are definite
+//!    (`Q > 0`), else Bunch–Kaufman (`super::sign_kernels`). It fails to converge exactly when `H`
+//!    has eigenvalues on the imaginary axis, i.e. when no stabilizing solution exists.
 //! 3. **Subspace to X**: the least-squares solution of `[S12; S22 + I] X = -[S11 + I; S21]` (QR),
 //!    symmetrised.
 //! 4. **Newton–Kleinman refinement with exact line search** (Benner & Byers 1998): the Newton
@@ -30,7 +31,7 @@
 //! through the factor of `G` (`residual_parts`).
 //!
 //! Cost at n = 1000 (m = 500): ~7 sign iterations on the 2000 x 2000 `W`, each one symmetric
-//! indefinite inverse (~N^3 flops); see `benches/linalg.rs`.
+//! inverse (~N^3 flops, 0.2 s); see `benches/linalg.rs`.
 
 use super::dense::{from_faer, matmul};
 use super::lyapunov::LyapunovSolver;
@@ -267,7 +268,7 @@ pub fn care_with(
     let attempt = |kernel: SignKernel| -> Result<Care, LinalgError> {
         let (w, its) = hamiltonian_sign(a, &gs, &qs, settings.max_sign_iterations, kernel)?;
         let y = graph_solution(&w, n)?;
-        let (y, steps) = newton_refine(a, &fs, &qs, y, settings, false)?;
+        let (y, steps) = newton_refine(a, &fs, &qs, y, settings, (false, None))?;
         finish((a, b), &f, &l, &q, y * s, s, its, steps, settings, start)
     };
     if n >= SYMMETRIC_KERNEL_MIN_N {
@@ -310,13 +311,72 @@ pub fn care_warm_with(
     x0: &Mat,
     settings: &CareSettings,
 ) -> Result<Care, LinalgError> {
+    care_warm_impl((a, b, q, r), x0, None, settings)
+}
+
+/// [`care_warm`] when the closed loop `A - G x0` is close to one already factorised, `near` (the
+/// closed loop of a nearby problem's solution in a continuation): the first Newton–Kleinman
+/// step solves its Lyapunov equation on `near`'s Schur form by defect correction
+/// ([`DEFECT_CORRECTION_SWEEPS`] sweeps at most, each one solve on the old form) instead of
+/// factorising `A - G x0`; when the corrections do not contract it factorises as
+/// [`care_warm`] does. The result is certified as [`care_warm`]'s is (its own closed loop is
+/// factorised for the stability check).
+pub fn care_warm_near(
+    (a, b, q, r): (&Mat, &Mat, &Mat, &Mat),
+    x0: &Mat,
+    near: &FactorisedClosedLoop,
+) -> Result<Care, LinalgError> {
+    care_warm_impl((a, b, q, r), x0, Some(near), &CareSettings::default())
+}
+
+fn care_warm_impl(
+    (a, b, q, r): (&Mat, &Mat, &Mat, &Mat),
+    x0: &Mat,
+    near: Option<&FactorisedClosedLoop>,
+    settings: &CareSettings,
+) -> Result<Care, LinalgError> {
     let start = Instant::now();
     let Problem { f, l, q, .. } = validate(a, b, q, r)?;
     let n = a.nrows();
     check_square(x0, n, "X0")?;
     check_finite(x0, "X0")?;
-    let (x, newton_steps) = newton_refine(a, &f, &q, symmetrize(x0), settings, true)?;
+    if let Some(near) = near {
+        check_square(&near.m, n, "the nearby closed loop")?;
+    }
+    let (x, newton_steps) = newton_refine(a, &f, &q, symmetrize(x0), settings, (true, near))?;
     finish((a, b), &f, &l, &q, x, 1.0, 0, newton_steps, settings, start)
+}
+
+/// Most defect-correction sweeps of [`care_warm_near`]'s first Newton step.
+pub const DEFECT_CORRECTION_SWEEPS: usize = 4;
+
+/// The Newton–Kleinman correction `N` of `M'N + NM + Res = 0` (`M = m`) from the factorisation
+/// of a nearby closed loop `near.m`: with `D = M - near.m`, `N_{j+1}` solves
+/// `near.m' N + N near.m + (Res + D'N_j + N_j D) = 0`, which converges (linearly, at the rate
+/// `~ ||D|| ||L_near^-1||`) when the two closed loops are close. Stops when the last correction
+/// is below `eta` relative (an inexact Newton step: its error adds `~ eta ||Res||` to the next
+/// residual); `None` when the corrections do not contract by a factor 4 a sweep or have not
+/// reached `eta` in [`DEFECT_CORRECTION_SWEEPS`] sweeps.
+fn defect_correction(near: &FactorisedClosedLoop, m: &Mat, res: &Mat, eta: f64) -> Option<Mat> {
+    let d = m - &near.m;
+    // Unverified solves: the step is judged by the CARE residual it leaves.
+    let mut x = symmetrize(&near.adjoint.solve_unverified(res).ok()?);
+    let mut prev_change = f64::INFINITY;
+    for _ in 0..DEFECT_CORRECTION_SWEEPS {
+        let xd = matmul(&x, &d);
+        let rhs = res + &xd + xd.transpose();
+        let xn = symmetrize(&near.adjoint.solve_unverified(&rhs).ok()?);
+        let change = super::dense::frobenius_norm(&(&xn - &x)) / super::dense::frobenius_norm(&xn);
+        x = xn;
+        if !change.is_finite() || change > 0.25 * prev_change {
+            return None;
+        }
+        if change <= eta {
+            return Some(x);
+        }
+        prev_change = change;
+    }
+    None
 }
 
 /// Certify a candidate (stabilizing, small residual) and assemble the result.
@@ -554,10 +614,29 @@ fn exact_line_search(alpha: f64, beta: f64, gamma: f64) -> f64 {
     best.0
 }
 
+/// The step `X + t N` of the Newton correction `nk` with the exact line search, its residual
+/// matrix and scaled residual; `None` if not finite.
+fn line_search_step(
+    a: &Mat,
+    f: &Mat,
+    q: &Mat,
+    x: &Mat,
+    res: &Mat,
+    nk: Mat,
+) -> Option<(Mat, Mat, f64)> {
+    let nf = matmul(&nk, f);
+    let v = matmul(&nf, &nf.transpose());
+    let t = exact_line_search(res.norm_squared(), res.dot(&v), v.norm_squared());
+    let xn = x + &nk * t;
+    let (rn_mat, rn) = residual_parts(a, f, q, &xn);
+    rn.is_finite().then_some((xn, rn_mat, rn))
+}
+
 /// Newton–Kleinman steps with exact line search from `x` (module docs, step 4). Each step
 /// factorises the new closed loop: a chord step (reusing an old factorisation) would converge only
 /// linearly, and with the sign-function Lyapunov solver a right-hand side costs as much as the
-/// factorisation.
+/// factorisation. The exception is the first step of [`care_warm_near`], whose closed loop is
+/// within a small perturbation of `near`'s ([`defect_correction`]).
 ///
 /// `warm`: `x` comes from the caller ([`care_warm`]), so it must be stabilizing and the
 /// residual tolerance must be reached; otherwise this refines the sign-function solution and
@@ -568,7 +647,7 @@ fn newton_refine(
     q: &Mat,
     mut x: Mat,
     settings: &CareSettings,
-    warm: bool,
+    (warm, near): (bool, Option<&FactorisedClosedLoop>),
 ) -> Result<(Mat, usize), LinalgError> {
     let n = a.nrows();
     let target = settings.refinement.target(n);
@@ -578,7 +657,20 @@ fn newton_refine(
         if residual.is_nan() || residual <= target {
             break;
         }
-        let solver = match LyapunovSolver::adjoint(&closed_loop(a, f, &x)) {
+        let m = closed_loop(a, f, &x);
+        if steps == 0
+            && let Some(near) = near
+            // Accurate enough that the step's error leaves a residual below a tenth of the
+            // target.
+            && let Some(nk) = defect_correction(near, &m, &res, (0.1 * target / residual).max(1e-12))
+            && let Some(next) = line_search_step(a, f, q, &x, &res, nk)
+            && next.2 < residual
+        {
+            (x, res, residual) = next;
+            steps += 1;
+            continue;
+        }
+        let solver = match LyapunovSolver::adjoint(&m) {
             Ok(s) if s.is_hurwitz() => s,
             Ok(_) if warm && steps == 0 => {
                 return Err(LinalgError::NoStabilizingSolution {
@@ -590,12 +682,10 @@ fn newton_refine(
             _ => break,
         };
         let Ok(step) = solver.solve(&res) else { break };
-        let nk = symmetrize(&step.x);
-        let nf = matmul(&nk, f);
-        let v = matmul(&nf, &nf.transpose());
-        let t = exact_line_search(res.norm_squared(), res.dot(&v), v.norm_squared());
-        let xn = &x + &nk * t;
-        let (rn_mat, rn) = residual_parts(a, f, q, &xn);
+        let Some((xn, rn_mat, rn)) = line_search_step(a, f, q, &x, &res, symmetrize(&step.x))
+        else {
+            break;
+        };
         if rn.is_nan() || rn >= residual {
             break;
         }
@@ -704,13 +794,17 @@ mod tests {
         let b = randn(n, n / 3);
         let q = Mat::identity(n, n);
         let Problem { g, f, .. } = validate(&a, &b, &q, &Mat::identity(n / 3, n / 3)).unwrap();
-        let x: Vec<Mat> = [SignKernel::Lu, SignKernel::Symmetric, SignKernel::BlockCholesky]
-            .iter()
-            .map(|&k| {
-                let (w, _) = hamiltonian_sign(&a, &g, &q, 100, k).unwrap();
-                graph_solution(&w, n).unwrap()
-            })
-            .collect();
+        let x: Vec<Mat> = [
+            SignKernel::Lu,
+            SignKernel::Symmetric,
+            SignKernel::BlockCholesky,
+        ]
+        .iter()
+        .map(|&k| {
+            let (w, _) = hamiltonian_sign(&a, &g, &q, 100, k).unwrap();
+            graph_solution(&w, n).unwrap()
+        })
+        .collect();
         assert!((&x[0] - &x[1]).norm() < 1e-10 * x[0].norm());
         assert!((&x[0] - &x[2]).norm() < 1e-10 * x[0].norm());
         assert!(residual_parts(&a, &f, &q, &x[1]).1 < 1e-12);
@@ -729,6 +823,39 @@ mod tests {
         // R not positive definite.
         let e = care(&a, &b, &Mat::identity(2, 2), &dmatrix![-1.0]).unwrap_err();
         assert!(matches!(e, LinalgError::NotPositive { .. }), "{e:?}");
+    }
+
+    /// A warm start on a nearby closed loop's factorisation (defect correction) against the cold
+    /// solver: the same solution, in one or two Newton steps.
+    #[test]
+    fn warm_start_near_matches_cold() {
+        use rand::{Rng, SeedableRng};
+        let n = 30;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut randn = |r, c| {
+            Mat::from_fn(r, c, |_, _| {
+                rng.sample::<f64, _>(rand_distr::StandardNormal)
+            })
+        };
+        let a = randn(n, n) / (n as f64).sqrt();
+        let b = randn(n, 4);
+        let r = Mat::identity(4, 4);
+        let q0 = Mat::identity(n, n);
+        let c = randn(3, n);
+        let s0 = care(&a, &b, &q0, &r).unwrap();
+        let m = &a + &b * (-&s0.gain);
+        let (fwd, adj) = LyapunovSolver::pair(&m).unwrap();
+        let near = FactorisedClosedLoop {
+            m,
+            forward: Arc::new(fwd),
+            adjoint: Arc::new(adj),
+        };
+        let q1 = &q0 + c.transpose() * &c * 1e-6;
+        let cold = care(&a, &b, &q1, &r).unwrap();
+        let warm = care_warm_near((&a, &b, &q1, &r), &s0.x, &near).unwrap();
+        assert!((&warm.x - &cold.x).norm() < 1e-11 * cold.x.norm());
+        assert!(warm.newton_steps <= 2, "{}", warm.newton_steps);
+        assert!(warm.residual <= 1e-13, "{}", warm.residual);
     }
 
     #[test]
