@@ -754,6 +754,75 @@ fn lemma1_f_without_underflow() {
     );
 }
 
+/// Lemma 1d's `f_s = sqrt(lambda / (lambda_min(V) lambda_min(R^)))` formed the product of the
+/// two weights, which overflowed (`discrete/lemma1_weight_product_overflow`, the `discrete`
+/// target): for the discrete plant (`dt = 1`)
+/// `A = [[1.03e-305, 1000, -8, 5.75], [5.75, 5.75, 5.75, -7.625], [-2.3e-156, 1, 1, 1],
+/// [1, 1, 1, 1]]`, `B = [1; 5.75; 5.75; 5.75]`, `C = [[-7.625, -2.3e-156, 1, 1], [1, 1, 1, 1],
+/// [1, 1, 1, 1]]`, `Q = I`, `R = 1e150`, `V = 1e150 I` and `lambda = 8 J* = 4.4e307`,
+/// `lambda_min(V) lambda_min(R + B'P*B) = 1e150 * 1.8e158 = inf`, so `f_s = 0` and `f = 0`:
+/// Theorem 2d's bound read `J_1 >= tr(W^0 V) = 1.58e161`, which the converged design
+/// (`||K - K*|| = 0.2`, `tr(W V) = 1.30e159`) "beat". A library bug in `Bounds::f` (also
+/// `lambda_min(Z*) lambda_min(R^)` overflowed); the products are now of square roots.
+#[test]
+fn lemma1d_f_with_overflowing_weight_products() {
+    use advobs::model::TimeDomain;
+    let e = 1.0000000000000002;
+    let plant = |v: f64| {
+        Problem::new(
+            None,
+            mat(&[
+                &[1.0324342703473414e-305, 1000.0, -8.0, 5.75],
+                &[5.75, 5.75, 5.75, -7.625],
+                &[-2.303311108164745e-156, e, e, e],
+                &[e, e, e, e],
+            ]),
+            mat(&[&[e], &[5.75], &[5.75], &[5.75]]),
+            mat(&[
+                &[-7.625, -2.303311108164745e-156, e, e],
+                &[e, e, e, e],
+                &[e, e, e, e],
+            ]),
+            Mat::identity(4, 4) * e,
+            mat(&[&[1e150]]),
+            Mat::identity(4, 4) * v,
+            Default::default(),
+        )
+        .expect("valid")
+        .with_time_domain(TimeDomain::Discrete { dt: 1.0 }, None)
+        .expect("a valid discrete plant")
+    };
+    let p = plant(1e150);
+    let nominal = advobs::lqr::lqr_for(&p).expect("DLQR");
+    let b = advobs::bounds::Bounds::new(&p, &nominal, 1e-3).expect("bounds");
+    let lambda = 8.0 * nominal.cost;
+    assert!(lambda > 1e307, "{lambda:e}");
+    // Second method: V -> t V scales Z*, J* and lambda by t and V^-1 by 1/t, so f(8 J*) is the
+    // same for V = I, where no product overflows.
+    let p1 = plant(1.0);
+    let nominal1 = advobs::lqr::lqr_for(&p1).expect("DLQR");
+    let b1 = advobs::bounds::Bounds::new(&p1, &nominal1, 1e-3).expect("bounds");
+    let f1 = b1.f(8.0 * nominal1.cost);
+    let f = b.f(lambda);
+    assert!((f1 - 0.4941).abs() < 1e-4, "f = {f1} at V = I");
+    assert!((f - f1).abs() <= 1e-9 * f1, "f = {f:e} vs {f1:e} at V = I");
+    // The design is within Lemma 1d's radius and above Theorem 2d's bound.
+    let settings = DualSettings {
+        max_iterations: 10,
+        ..DualSettings::default()
+    };
+    let d = advobs::design::discrete::solve_dual(&p, &nominal, lambda, &settings).expect("design");
+    assert_eq!(d.status, advobs::design::Status::Converged);
+    let dk = linalg::spectral_norm(&(&d.metrics.k - &nominal.k));
+    assert!(dk <= f, "||K - K*|| = {dk} > f = {f}");
+    let lb = b.trace_lower_bound(lambda);
+    assert!(
+        lb < b.j1_0 && d.metrics.trace_wv >= lb,
+        "{:e} < {lb:e}",
+        d.metrics.trace_wv
+    );
+}
+
 /// `dare_cross` returned `Ok` with a non-finite solution (`dare_cross_nonfinite_solution`, the
 /// `discrete` target): `A = [[1.1, 0.2, 0], [0, 0.9, 0.1], [0, 0, 1.5]]` (unstable mode 1.5
 /// reached only through `B[2][1] = 7.5e-155`), `B = [[1, 0], [0, 0], [0, 7.5e-155]]`,

@@ -388,20 +388,33 @@ impl Bounds {
         }
     }
 
-    /// Lemma 1's `q = lambda_min(Z*) lambda_min(R)` (the quadratic coefficient).
-    fn lemma1_q(&self) -> f64 {
-        match &self.discrete {
-            Some(d) => self.min_eig_zstar * d.min_eig_rhat,
-            None => self.min_eig_zstar * self.min_eig_r,
-        }
+    /// `sqrt(q)` for Lemma 1's `q = lambda_min(Z*) lambda_min(R)` (the quadratic coefficient;
+    /// `R^ = R + B'P*B` for `R` in discrete time), as the product of the two square roots: `q`
+    /// itself overflows where `f` does not (fuzz: `discrete/lemma1_weight_product_overflow`,
+    /// `lambda_min(Z*) = 1e150`, `lambda_min(R^) = 1.8e158`).
+    fn lemma1_sqrt_q(&self) -> f64 {
+        let weight = match &self.discrete {
+            Some(d) => d.min_eig_rhat,
+            None => self.min_eig_r,
+        };
+        self.min_eig_zstar.sqrt() * weight.sqrt()
+    }
+
+    /// `sqrt(lambda_min(V) lambda_min(R^))`, the denominator of Lemma 1d's `f_s` (`None` in
+    /// continuous time), as the product of the square roots: with `V = 1e150 I` and
+    /// `lambda_min(R^) = 1.8e158` the product overflowed to `inf` and `f_s` came out 0, so
+    /// Theorem 2d's bound read `J_1 >= tr(W^0 V)` for a gain 0.2 away from `K*` (fuzz:
+    /// `discrete/lemma1_weight_product_overflow`).
+    fn lemma1_sqrt_s(&self) -> Option<f64> {
+        self.discrete
+            .as_ref()
+            .map(|d| d.min_eig_v.sqrt() * d.min_eig_rhat.sqrt())
     }
 
     /// Discrete Lemma 1d's `f_s = sqrt(lambda / (lambda_min(V) lambda_min(R^)))` (`None` in
-    /// continuous time).
+    /// continuous time), evaluated as `sqrt(lambda) / sqrt(lambda_min(V) lambda_min(R^))`.
     fn lemma1_f_s(&self, lambda: f64) -> Option<f64> {
-        self.discrete
-            .as_ref()
-            .map(|d| (lambda / (d.min_eig_v * d.min_eig_rhat)).sqrt())
+        self.lemma1_sqrt_s().map(|s| lambda.sqrt() / s)
     }
 
     /// `h(lambda) = ||B|| f (2 ||M*|| + ||B|| f)` of Theorem 2d (discrete); `2 ||B|| f` in
@@ -426,12 +439,19 @@ impl Bounds {
         if lambda.is_nan() || lambda <= 0.0 {
             return 0.0;
         }
-        let (c, q) = (self.lemma1_c(), self.lemma1_q());
-        let cl = c * lambda;
-        // sqrt(cl^2 + q lambda) as a hypot of unsquared terms: for lambda ~ 1e-300 and
-        // q ~ 1e-301 both squares underflow to 0 and f came out half its value (fuzz:
-        // `theorem2_bound_underflow`).
-        let f_p = (cl + cl.hypot(q.sqrt() * lambda.sqrt())) / q;
+        let (c, sq) = (self.lemma1_c(), self.lemma1_sqrt_q());
+        // With y = sqrt(lambda / q) and z = c y the root is f_p = y (z + sqrt(1 + z^2)): no
+        // square and no product of two weights is formed, so nothing overflows or underflows
+        // unless f itself does (fuzz: for lambda ~ 1e-300 and q ~ 1e-301 the squares of
+        // `c^2 lambda^2 + q lambda` underflowed to 0, `theorem2_bound_underflow`; with
+        // q = 1e150 * 1.8e158 the product q overflowed, `discrete/lemma1_weight_product_overflow`).
+        let y = lambda.sqrt() / sq;
+        let z = if c == 0.0 { 0.0 } else { c * y };
+        let f_p = if z.is_infinite() {
+            f64::INFINITY
+        } else {
+            y * (z + z.hypot(1.0))
+        };
         match self.lemma1_f_s(lambda) {
             Some(f_s) => f_s.min(f_p),
             None => f_p,
@@ -444,13 +464,16 @@ impl Bounds {
         if let Some(end) = inverse_at_ends(x) {
             return end;
         }
-        let (c, q) = (self.lemma1_c(), self.lemma1_q());
-        // `q x^2` alone can overflow or underflow where the quotient does not (`q ~ 1e300` from
-        // weights at 1e-300: fuzz regressions `sweep_bounds/lambda_of_f_overflow` and
-        // `lambda_of_f_underflow`): outside the normal range, the same quotient in logarithms.
+        let (c, sq) = (self.lemma1_c(), self.lemma1_sqrt_q());
+        // `q x^2 = (sqrt(q) x)^2` alone can overflow or underflow where the quotient does not
+        // (`q ~ 1e300` from weights at 1e-300: fuzz regressions `sweep_bounds/lambda_of_f_overflow`
+        // and `lambda_of_f_underflow`; `q` itself overflowing:
+        // `discrete/lemma1_weight_product_overflow`): outside the normal range, the same
+        // quotient in logarithms.
         let d = 1.0 + 2.0 * c * x;
-        let direct = q * x * x / d;
-        let lambda_p = if direct.is_normal() || q == 0.0 {
+        let t = sq * x;
+        let direct = t * t / d;
+        let lambda_p = if direct.is_normal() || sq == 0.0 {
             direct
         } else {
             let ln_d = if d.is_finite() {
@@ -458,11 +481,17 @@ impl Bounds {
             } else {
                 (2.0 * c).ln() + x.ln()
             };
-            (q.ln() + 2.0 * x.ln() - ln_d).exp()
+            let ln_t = if t.is_normal() {
+                t.ln()
+            } else {
+                sq.ln() + x.ln()
+            };
+            (2.0 * ln_t - ln_d).exp()
         };
-        match &self.discrete {
-            // f = min(f_s, f_p) >= x exactly when lambda is at least both inverses.
-            Some(d) => lambda_p.max(x * x * d.min_eig_v * d.min_eig_rhat),
+        match self.lemma1_sqrt_s() {
+            // f = min(f_s, f_p) >= x exactly when lambda is at least both inverses; (x s)^2
+            // overflows only where the inverse does.
+            Some(s) => lambda_p.max((x * s) * (x * s)),
             None => lambda_p,
         }
     }
@@ -696,5 +725,65 @@ fn inverse_at_ends(x: f64) -> Option<f64> {
         Some(f64::INFINITY)
     } else {
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{DesignDefaults, TimeDomain};
+
+    /// Lemma 1d's `f` where the weight products overflow: the scalar plant `a = 2`, `b = 10`,
+    /// `q = 1`, `r = 1e150`, `v = 1e158` (discrete) has `lambda_min(V) lambda_min(R^) = 4e308`
+    /// and `lambda_min(Z*) lambda_min(R^) = 5.3e308`, while `f(J*)` is 8.7e-2. The expected value
+    /// is the scalar DARE in closed form, in the units of `r` and `v` (no large numbers): with
+    /// `p^ = P*/r` the root of `b^2 p^2 - (a^2 - 1 + b^2 q/r) p - q/r = 0`, `R^/r = 1 + b^2 p^`,
+    /// `M* = a r / R^`, `Z*/v = 1 / (1 - M*^2)` and `lambda = J* = p^ r v`.
+    #[test]
+    fn lemma1_f_when_the_weight_products_overflow() {
+        let (a, b, q, r, v) = (2.0_f64, 10.0_f64, 1.0_f64, 1e150_f64, 1e158_f64);
+        let m1 = |x: f64| Mat::from_element(1, 1, x);
+        let p = Problem::new(
+            None,
+            m1(a),
+            m1(b),
+            m1(1.0),
+            m1(q),
+            m1(r),
+            m1(v),
+            DesignDefaults::default(),
+        )
+        .expect("a valid problem")
+        .with_time_domain(TimeDomain::Discrete { dt: 1.0 }, None)
+        .expect("a valid discrete problem");
+        let nominal = crate::lqr::lqr_for(&p).expect("a stabilizing DLQR gain");
+        let bd = Bounds::new(&p, &nominal, 1e-3).expect("bounds");
+
+        let eps = q / r;
+        let lin = a * a - 1.0 + b * b * eps;
+        let p_hat = (lin + (lin * lin + 4.0 * b * b * eps).sqrt()) / (2.0 * b * b);
+        let rhat_r = 1.0 + b * b * p_hat;
+        let m = a / rhat_r;
+        let z_v = 1.0 / (1.0 - m * m);
+        let f_s = (p_hat / rhat_r).sqrt();
+        let y = (p_hat / (z_v * rhat_r)).sqrt();
+        let c = z_v * m * b;
+        let f_p = y * (c * y + (1.0 + c * c * y * y).sqrt());
+        let expected = f_s.min(f_p);
+        assert!((expected - 8.660254e-2).abs() < 1e-7, "{expected}");
+
+        let lambda = nominal.cost;
+        assert!(
+            (lambda - p_hat * r * v).abs() <= 1e-12 * lambda,
+            "J* = {lambda:e}"
+        );
+        let f = bd.f(lambda);
+        assert!((f - expected).abs() <= 1e-10 * expected, "f = {f:e}, expected {expected:e}");
+        let back = bd.lambda_of_f(f);
+        assert!((back - lambda).abs() <= 1e-10 * lambda, "{back:e} vs {lambda:e}");
+        // Theorem 2d.1 with this f: J_1(0) / (1 + 2 tr(Z*) |M*| |B| |V^-1| f).
+        let lb = bd.trace_lower_bound(lambda);
+        let lb_expected = bd.j1_0 / (1.0 + 2.0 * z_v * m * b * expected);
+        assert!((lb - lb_expected).abs() <= 1e-10 * lb_expected, "{lb:e} vs {lb_expected:e}");
     }
 }
