@@ -778,12 +778,21 @@ mod tests {
             "J* = {lambda:e}"
         );
         let f = bd.f(lambda);
-        assert!((f - expected).abs() <= 1e-10 * expected, "f = {f:e}, expected {expected:e}");
+        assert!(
+            (f - expected).abs() <= 1e-10 * expected,
+            "f = {f:e}, expected {expected:e}"
+        );
         let back = bd.lambda_of_f(f);
-        assert!((back - lambda).abs() <= 1e-10 * lambda, "{back:e} vs {lambda:e}");
+        assert!(
+            (back - lambda).abs() <= 1e-10 * lambda,
+            "{back:e} vs {lambda:e}"
+        );
         // Theorem 2d.1 with this f: J_1(0) / (1 + 2 tr(Z*) |M*| |B| |V^-1| f).
         let lb = bd.trace_lower_bound(lambda);
         let lb_expected = bd.j1_0 / (1.0 + 2.0 * z_v * m * b * expected);
-        assert!((lb - lb_expected).abs() <= 1e-10 * lb_expected, "{lb:e} vs {lb_expected:e}");
+        assert!(
+            (lb - lb_expected).abs() <= 1e-10 * lb_expected,
+            "{lb:e} vs {lb_expected:e}"
+        );
     }
 }
