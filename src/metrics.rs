@@ -247,7 +247,7 @@ pub fn lq_excess_of(
     v: &Mat,
 ) -> Result<(f64, Lyapunov), LinalgError> {
     let pt = linalg::lyap_adjoint(m, &lemma1_rhs(k, k_star, r))?;
-    Ok(((&pt.x * v).trace(), pt))
+    Ok((linalg::trace_product(&pt.x, v), pt))
 }
 
 fn serialize_pairs<S: serde::Serializer>(v: &[(f64, f64)], s: S) -> Result<S::Ok, S::Error> {
@@ -403,16 +403,12 @@ fn assemble(
     let mut residual = p_res.max(w_res).max(pt_res);
     // V^-1 once for tr(W^-1 V^-1) and tr(W_eps^-1 V^-1).
     let v_inv = linalg::psd::spd_inverse(v);
-    let trace_inv = |w: &Mat, ev: &[f64]| {
-        let wi = gramian_inverse(w, ev)?;
-        let t = linalg::trace_product(&wi, v_inv.as_ref()?);
-        Some((t, wi.trace()))
-    };
+    let with_v_inv = |wi: &Mat| Some(linalg::trace_product(wi, v_inv.as_ref()?));
     let trace_weps_inv_vinv = match epsilon {
         Some(eps) => {
             let (we, we_res) = solve(&gramian_rhs(c, eps))?;
             residual = residual.max(we_res);
-            trace_inv(&we, &linalg::sym_eigenvalues(&we)).map(|t| t.0)
+            gramian_inverse(&we, &linalg::sym_eigenvalues(&we)).and_then(|wi| with_v_inv(&wi))
         }
         None => None,
     };
@@ -433,11 +429,7 @@ fn assemble(
         }
     }
     let gramian_eigenvalues = linalg::sym_eigenvalues(&w);
-    let inverse_traces = trace_inv(&w, &gramian_eigenvalues);
-    let trace_winv = match &v_inv {
-        Some(_) => inverse_traces.map(|t| t.1),
-        None => gramian_inverse(&w, &gramian_eigenvalues).map(|wi| wi.trace()),
-    };
+    let w_inv = gramian_inverse(&w, &gramian_eigenvalues);
     let max_real = stability.max_real();
     let spectral_radius = problem.is_discrete().then(|| stability.spectral_radius());
     Ok(GainMetrics {
@@ -451,8 +443,8 @@ fn assemble(
         lq_cost_optimal: lqr.cost,
         trace_wv,
         trace_w: w.trace(),
-        trace_winv_vinv: inverse_traces.map(|t| t.0),
-        trace_winv,
+        trace_winv_vinv: w_inv.as_ref().and_then(with_v_inv),
+        trace_winv: w_inv.as_ref().map(|wi| wi.trace()),
         trace_weps_inv_vinv,
         epsilon,
         gramian_eigenvalues,
